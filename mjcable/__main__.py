@@ -1,0 +1,3 @@
+from mjcable.cli import main
+
+raise SystemExit(main())

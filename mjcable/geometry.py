@@ -1,0 +1,53 @@
+"""Small planar geometry helpers shared by tasks, planners and plants.
+
+Poses are arrays of shape (2, 3): one row (x, y, phi) per end-effector. As in the paper's
+eqs. 6-7, end 1 holds c1 with the cable leaving along phi1 (c2 = c1 + l_s e(phi1)), end 2 holds
+c_N with the cable arriving along phi2 (c_{N-1} = c_N - l_s e(phi2)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def unit(angle: np.ndarray | float) -> np.ndarray:
+    """e(phi) = (cos phi, sin phi), stacked along the last axis."""
+    angle = np.asarray(angle, dtype=float)
+    return np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Wrap to (-pi, pi]."""
+    return -((-np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def poses_from_shape(points: np.ndarray) -> np.ndarray:
+    """End-effector poses (2, 3) that hold a cable of this shape (eqs. 6-7 inverted)."""
+    d1 = points[1] - points[0]
+    d2 = points[-1] - points[-2]
+    return np.array(
+        [
+            [points[0, 0], points[0, 1], np.arctan2(d1[1], d1[0])],
+            [points[-1, 0], points[-1, 1], np.arctan2(d2[1], d2[0])],
+        ]
+    )
+
+
+def clamped_points(poses: np.ndarray, l_s: float) -> np.ndarray:
+    """(4, 2): c1, c2, c_{N-1}, c_N from poses (eqs. 6-7)."""
+    p1, p2 = poses[0, :2], poses[1, :2]
+    return np.array([p1, p1 + l_s * unit(poses[0, 2]), p2 - l_s * unit(poses[1, 2]), p2])
+
+
+def segment_angles(points: np.ndarray) -> np.ndarray:
+    """(N-1,) direction of each chord, unwrapped along the cable so neighbours differ by < pi."""
+    d = np.diff(points, axis=0)
+    return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+
+
+def resample_by_arclength(polyline: np.ndarray, n: int) -> np.ndarray:
+    """n points spaced evenly by arc length along a polyline (its ends kept)."""
+    seg = np.linalg.norm(np.diff(polyline, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    target = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(target, s, polyline[:, k]) for k in range(2)], axis=1)

@@ -1,0 +1,63 @@
+"""Plants: anything that holds a cable, takes end-effector poses and returns the measured points.
+
+A plant is built from a task (`Plant(task, **options)`), starts holding the task's initial shape
+at the poses that shape implies (:func:`mjcable.geometry.poses_from_shape`), and is driven by
+:meth:`Plant.move`. It never sees the planner, and the planner never sees it: the runner passes
+measured points one way and poses the other.
+
+To add a plant, write one module with a class that follows :class:`Plant` and add one line to
+:data:`PLANTS`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from mjcable.errors import ConfigError
+from mjcable.task import Task
+
+#: name -> "module:Class". Imported lazily so the mass-spring plant needs no MuJoCo.
+PLANTS: dict[str, str] = {
+    "mass-spring": "mjcable.plants.mass_spring:MassSpringPlant",
+    "mujoco": "mjcable.plants.mujoco_cable:MujocoCablePlant",
+    "mujoco-iiwa": "mjcable.plants.mujoco_iiwa:MujocoIiwaPlant",
+}
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """What the runner needs from a simulated cable held by two end-effectors."""
+
+    #: Simulated seconds since construction.
+    time: float
+
+    def measure(self) -> np.ndarray:
+        """The cable's N points (N, 2), metres, in the task plane. A fresh array."""
+
+    def poses(self) -> np.ndarray:
+        """The end-effector poses (2, 3) the cable ends are actually held at now."""
+
+    def move(self, target: np.ndarray, duration: float) -> None:
+        """Drive both ends from their current commanded poses to `target` (2, 3), linearly in
+        time, over `duration` simulated seconds, then return. Raises
+        :class:`~mjcable.errors.PlantFailure` if the simulation diverges or a pose cannot be
+        reached."""
+
+    def diagnostics(self) -> dict[str, Any]:
+        """Plain-data health figures for result.json (e.g. largest strain, plane deviation)."""
+
+
+def plant_names() -> list[str]:
+    return list(PLANTS)
+
+
+def make_plant(name: str, task: Task, **options: Any) -> Plant:
+    """Build the plant called `name` for `task`. Unknown names raise ConfigError."""
+    if name not in PLANTS:
+        raise ConfigError(f"--model: unknown model {name!r}; expected one of {', '.join(PLANTS)}")
+    module_name, class_name = PLANTS[name].split(":")
+    cls = getattr(importlib.import_module(module_name), class_name)
+    return cls(task, **options)
