@@ -186,13 +186,17 @@ def _number(
     if not math.isfinite(value):
         raise TaskError(src, where, f"expected a finite number, got {value}")
     if lower is not None and (value <= lower if strict else value < lower):
-        raise TaskError(src, where, f"expected a number {'>' if strict else '>='} {lower}, got {value}")
+        raise TaskError(
+            src, where, f"expected a number {'>' if strict else '>='} {lower}, got {value}"
+        )
     if upper is not None and value >= upper:
         raise TaskError(src, where, f"expected a number < {upper}, got {value}")
     return value
 
 
-def _integer(data: dict, key: str, src: str, prefix: str, lower: int, default: int | None = None) -> int:
+def _integer(
+    data: dict, key: str, src: str, prefix: str, lower: int, default: int | None = None
+) -> int:
     where = f"{prefix}{key}"
     if key not in data:
         if default is not None:
@@ -270,7 +274,9 @@ def task_from_dict(data: dict, source: str = "<task>") -> Task:
     description = _string(data, "description", src, default="")
     unreachable = data.get("expect_unreachable", False)
     if not isinstance(unreachable, bool):
-        raise TaskError(src, "expect_unreachable", f"expected true or false, got {_kind(unreachable)}")
+        raise TaskError(
+            src, "expect_unreachable", f"expected true or false, got {_kind(unreachable)}"
+        )
 
     c = _table(data, "cable", src)
     _unknown(c, _SCHEMA_CABLE, "cable.", src)
@@ -414,7 +420,13 @@ def task_to_toml(task: Task) -> str:
             f"stiffness_scatter = {p.stiffness_scatter!r}",
             f"seed = {p.seed}",
         ]
-    lines += ["", "[shape]", f"initial = {rows(task.initial)}", f"desired = {rows(task.desired)}", ""]
+    lines += [
+        "",
+        "[shape]",
+        f"initial = {rows(task.initial)}",
+        f"desired = {rows(task.desired)}",
+        "",
+    ]
     return "\n".join(lines)
 
 

@@ -1,0 +1,88 @@
+"""Planners: measured points in, the next end-effector poses out.
+
+A planner is built from a :class:`PlannerContext` (what the robot side knows: N, l_s, which
+end-effector coordinates it may move, the velocity bounds and the control period) and never sees
+the plant. Each control step the runner calls ``plan(measured, poses, profile)`` with the cable's
+measured points (N, 2), the poses it commanded last (2, 3) and the current intermediate profile
+(N, 2); the planner returns the next poses, with every coordinate within eta * dt of the last
+and the setup's fixed coordinates unchanged (the runner checks both).
+
+To add a planner, write one module with a class following :class:`Planner` and add one line to
+:data:`PLANNERS`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from mjcable.errors import ConfigError
+from mjcable.task import Task
+
+PLANNERS: dict[str, str] = {
+    "paper": "mjcable.planners.paper:PaperPlanner",
+    "equilibrium": "mjcable.planners.equilibrium:EquilibriumPlanner",
+}
+
+#: Table 1 of the paper: 0.03 m/s and 0.08 rad/s for each end-effector.
+DEFAULT_ETA = (0.03, 0.03, 0.08, 0.03, 0.03, 0.08)
+
+
+@dataclass(frozen=True)
+class PlannerContext:
+    """Everything a planner may know. No cable stiffness, mass or damping."""
+
+    n: int
+    l_s: float
+    dof: np.ndarray  # (2, 3) bool: the coordinates the planner may move
+    eta: np.ndarray = field(default_factory=lambda: np.array(DEFAULT_ETA))  # (6,) per second
+    dt: float = 0.01  # control period, s
+    q: float = 100.0  # Q = q * identity (Table 1)
+    alpha: float = 0.5  # length-term weight (Table 1)
+
+    @classmethod
+    def from_task(cls, task: Task, **overrides: Any) -> PlannerContext:
+        return cls(n=task.cable.points, l_s=task.cable.segment_length, dof=task.dof, **overrides)
+
+    @property
+    def step_bound(self) -> np.ndarray:
+        """(2, 3) largest |dg| per control step: eta * dt, zero where the setup fixes it."""
+        return np.where(self.dof, np.asarray(self.eta).reshape(2, 3) * self.dt, 0.0)
+
+
+class Planner(Protocol):
+    def reset(self, measured: np.ndarray, poses: np.ndarray) -> None:
+        """Start a run from this measured shape and these commanded poses."""
+
+    def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
+        """The next commanded poses (2, 3)."""
+
+
+def planner_names() -> list[str]:
+    return list(PLANNERS)
+
+
+def make_planner(name: str, context: PlannerContext, **options: Any) -> Planner:
+    if name not in PLANNERS:
+        raise ConfigError(
+            f"--planner: unknown planner {name!r}; expected one of {', '.join(PLANNERS)}"
+        )
+    module_name, class_name = PLANNERS[name].split(":")
+    cls = getattr(importlib.import_module(module_name), class_name)
+    return cls(context, **options)
+
+
+def bounded_step(context: PlannerContext, jac: np.ndarray, residual: np.ndarray, reg: float):
+    """Shared per-step problem: min ||residual + J dg||^2 + reg ||dg||^2 over the free pose
+    coordinates, |dg| <= eta * dt. `jac` is (rows, 6). Returns dg as (2, 3)."""
+    from mjcable.planners.boxls import box_lsq
+
+    bound = context.step_bound.ravel()
+    free = bound > 0
+    dg = np.zeros(6)
+    if free.any():
+        dg[free] = box_lsq(jac[:, free], -residual, -bound[free], bound[free], reg)
+    return dg.reshape(2, 3)

@@ -1,0 +1,414 @@
+"""The `mjcable` command line. Bad input exits with code 2 and one line saying what is wrong."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from mjcable.errors import ConfigError, MjcableError
+
+EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (no usage dump) and exit code 2."""
+
+    def error(self, message: str):  # noqa: D401
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _positive(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+        return value
+
+    parse.__name__ = name
+    return parse
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
+def _names(allowed: list[str], what: str):
+    def parse(text: str) -> list[str]:
+        names = [n.strip() for n in text.split(",") if n.strip()]
+        bad = [n for n in names if n not in allowed]
+        if bad or not names:
+            raise argparse.ArgumentTypeError(
+                f"unknown {what} {', '.join(map(repr, bad)) or repr(text)}; "
+                f"expected a comma-separated list of {', '.join(allowed)}"
+            )
+        return names
+
+    parse.__name__ = what
+    return parse
+
+
+def _key_value(text: str) -> tuple[str, Any]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    key, raw = text.split("=", 1)
+    try:
+        value = json.loads(raw)
+    except ValueError:
+        value = raw
+    return key.strip(), value
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--lam", type=_positive("lam"), help="Algorithm 1's lambda in m (default 0.5 l_s)"
+    )
+    p.add_argument("--dt", type=_positive("dt"), default=0.01, help="control period, s (0.01)")
+    p.add_argument("--settle", type=_non_negative, default=1.0, help="final settle time, s (1.0)")
+    p.add_argument(
+        "--max-sim-time",
+        type=_positive("max-sim-time"),
+        default=600.0,
+        help="give up after this much simulated time, s (600)",
+    )
+    p.add_argument(
+        "--max-wall-time",
+        type=_positive("max-wall-time"),
+        default=900.0,
+        help="give up after this much wall time, s (900)",
+    )
+    p.add_argument("--segments", type=_count, help="MuJoCo chain segments (default 20)")
+    p.add_argument("--solver", choices=["banded", "cg"], help="mass-spring linear solver")
+    p.add_argument(
+        "--plant-option",
+        type=_key_value,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra keyword for the plant (repeatable)",
+    )
+
+
+def _config_overrides(args) -> dict[str, Any]:
+    plant_options: dict[str, Any] = dict(args.plant_option)
+    if args.segments is not None:
+        plant_options["segments"] = args.segments
+    if args.solver is not None:
+        plant_options["solver"] = args.solver
+    return {
+        "lam": args.lam,
+        "dt": args.dt,
+        "settle_s": args.settle,
+        "max_sim_s": args.max_sim_time,
+        "max_wall_s": args.max_wall_time,
+        "plant_options": plant_options,
+    }
+
+
+def _check_plant_options(models: list[str], options: dict[str, Any]) -> None:
+    if "segments" in options and all(m == "mass-spring" for m in models):
+        raise ConfigError("--segments: only the MuJoCo models have segments")
+    if "solver" in options and any(m != "mass-spring" for m in models):
+        raise ConfigError("--solver: only the mass-spring model has a linear solver option")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from mjcable.planners import planner_names
+    from mjcable.plants import plant_names
+
+    parser = _Parser(prog="mjcable", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("run", help="run one task")
+    p.add_argument("task", type=Path, help="task file (TOML)")
+    p.add_argument("--model", choices=plant_names(), default="mass-spring")
+    p.add_argument("--planner", choices=planner_names(), default="equilibrium")
+    p.add_argument(
+        "--out", type=Path, help="output folder (default results/<task>-<model>-<planner>)"
+    )
+    p.add_argument("--video", type=Path, help="write an MP4 (MuJoCo models), 640x480 at 30 fps")
+    p.add_argument(
+        "--mismatch",
+        action="store_true",
+        help="simulate a cable unlike the planner's assumptions (overrides [plant])",
+    )
+    p.add_argument("--quiet", action="store_true")
+    _add_run_options(p)
+
+    for name, help_text in (
+        ("reproduce", "every task with both planners on one model"),
+        ("compare", "every task on every model, side by side"),
+    ):
+        p = sub.add_parser(name, help=help_text)
+        if name == "reproduce":
+            p.add_argument("--model", choices=plant_names(), default="mass-spring")
+        else:
+            p.add_argument("--models", type=_names(plant_names(), "models"), default=plant_names())
+        p.add_argument(
+            "--planners", type=_names(planner_names(), "planners"), default=planner_names()
+        )
+        p.add_argument("--tasks", type=Path, default=Path("tasks"), help="folder of task files")
+        p.add_argument("--out", type=Path, required=True)
+        p.add_argument(
+            "--mismatch", action="store_true", help="also run every task on a mismatched plant"
+        )
+        p.add_argument(
+            "--jobs",
+            type=_count,
+            default=min(2, os.cpu_count() or 1),
+            help="worker processes (default: up to 2)",
+        )
+        p.add_argument("--resume", action="store_true", help="skip jobs already done in --out")
+        p.add_argument("--no-plots", action="store_true", help="skip per-run figures")
+        _add_run_options(p)
+
+    p = sub.add_parser("validate", help="physics validation of every cable model")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--quick", action="store_true", help="fewer resolutions (what the tests run)")
+
+    p = sub.add_parser("bench", help="speed benchmarks (print figures)")
+    p.add_argument(
+        "what",
+        nargs="*",
+        default=["mass-spring", "reproduce"],
+        choices=["mass-spring", "mujoco", "reproduce", "all"],
+    )
+
+    p = sub.add_parser("make-tasks", help="rewrite the shipped task files")
+    p.add_argument("--out", type=Path, default=Path("tasks"))
+
+    p = sub.add_parser("check", help="validate task files")
+    p.add_argument("tasks", type=Path, nargs="+")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except MjcableError as exc:
+        sys.stderr.write(f"mjcable {args.command}: {exc}\n")
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("\ninterrupted; finished results are kept (rerun with --resume)\n")
+        return 130
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def cmd_run(args) -> int:
+    from mjcable.batch import DEFAULT_MISMATCH, write_json_atomic
+    from mjcable.plots import plot_run_error, plot_run_shapes
+    from mjcable.runner import RunConfig, run_task
+    from mjcable.task import load_task
+
+    task = load_task(args.task)
+    if args.mismatch:
+        task = task.with_plant(DEFAULT_MISMATCH)
+    overrides = _config_overrides(args)
+    _check_plant_options([args.model], overrides["plant_options"])
+    config = RunConfig(model=args.model, planner=args.planner, **overrides)
+    config.validate()
+    out = args.out or Path("results") / f"{task.name}-{args.model}-{args.planner}"
+    out.mkdir(parents=True, exist_ok=True)
+
+    recorder = None
+    if args.video is not None:
+        if args.model == "mass-spring":
+            raise ConfigError("--video: needs a MuJoCo model (--model mujoco or mujoco-iiwa)")
+        from mjcable.video import VideoRecorder
+
+        args.video.parent.mkdir(parents=True, exist_ok=True)
+        recorder = VideoRecorder(args.video, fps=30, width=640, height=480)
+
+    def progress(info: dict[str, Any]) -> None:
+        if not args.quiet:
+            sys.stderr.write(
+                f"  stage {info['stage']}/{info['stages']} done at "
+                f"t = {info['t']:.1f} s ({info['end']})\n"
+            )
+
+    if not args.quiet:
+        sys.stderr.write(f"{task.name}: {args.model} / {args.planner}\n")
+    try:
+        result = run_task(
+            task, config, progress=progress, frame_sink=recorder.add if recorder else None
+        )
+    finally:
+        if recorder is not None:
+            recorder.close()
+    summary = result.summary
+    if task.expect_unreachable:
+        from mjcable.reachability import best_error
+
+        summary["best_reachable"] = best_error(task)
+    write_json_atomic(out / "result.json", summary)
+    import numpy as np
+
+    np.savez_compressed(out / "log.npz", **result.log.arrays(), profiles=np.array(result.profiles))
+    title = f"{task.name} - {args.model} - {args.planner}"
+    plot_run_shapes(out / "shapes.png", task, result.profiles, result.final_shape, title)
+    plot_run_error(out / "error.png", result.log.arrays(), title)
+    state = "success" if summary["success"] else f"FAILED: {summary['reason']}"
+    print(
+        f"{task.name} {args.model} {args.planner}: {state}\n"
+        f"  e_max {summary['e_max_mm']:.3f} mm  e_mean {summary['e_mean_mm']:.3f} mm  "
+        f"e_std {summary['e_std_mm']:.3f} mm  (Euclidean max {summary['e_max_euclid_mm']:.3f})\n"
+        f"  {summary['stages']} stages, {summary['sim_time_s']:.1f} s simulated, "
+        f"{summary['wall_time_s']:.2f} s wall\n  wrote {out}/result.json, shapes.png, error.png"
+        + (f", {args.video}" if args.video else "")
+    )
+    return EXIT_OK if summary["success"] else EXIT_RUN_FAILED
+
+
+def _jobs(args, models: list[str]) -> list:
+    from mjcable.batch import Job
+    from mjcable.task import find_tasks, load_task
+
+    paths = find_tasks(args.tasks)
+    if not paths:
+        raise ConfigError(
+            f"--tasks: no *.toml files in {args.tasks} (run from the repository "
+            "root or pass --tasks DIR)"
+        )
+    for path in paths:  # validate every file before starting anything
+        load_task(path)
+    overrides = _config_overrides(args)
+    _check_plant_options(models, overrides["plant_options"])
+    from mjcable.runner import RunConfig
+
+    RunConfig(**overrides).validate()
+    variants = [False, True] if args.mismatch else [False]
+    jobs = []
+    for path in paths:
+        for model in models:
+            for planner in args.planners:
+                for mismatch in variants:
+                    options = dict(overrides)
+                    if model == "mass-spring":
+                        options["plant_options"] = {
+                            k: v for k, v in options["plant_options"].items() if k != "segments"
+                        }
+                    jobs.append(Job(str(path), model, planner, mismatch, options))
+    return jobs
+
+
+def _batch(args, models: list[str], title: str, compare: bool) -> int:
+    from mjcable import report
+    from mjcable.batch import run_batch
+
+    jobs = _jobs(args, models)
+    start = time.perf_counter()
+    results = run_batch(
+        jobs, args.out, workers=args.jobs, resume=args.resume, plots=not args.no_plots
+    )
+    wall = time.perf_counter() - start
+    report.write_tables(args.out, results)
+    figures = report.figures(args.out, results)
+    lines = [
+        f"# {title}",
+        "",
+        f"{len(jobs)} runs ({', '.join(models)}; planners {', '.join(args.planners)}) from "
+        f"`{args.tasks}`, in {wall:.1f} s wall with {args.jobs} worker(s). Errors in mm. "
+        "Success: e_mean <= 1 mm and Euclidean e_max <= 5 mm after the settle phase.",
+        "",
+    ]
+    for model in models:
+        for mismatch in [False, True] if args.mismatch else [False]:
+            lines.append(report.paper_tables(results, model, mismatch))
+    if compare:
+        lines += ["## All runs", "", report.results_table(results)]
+        disagreement = report.model_disagreement(results)
+        if disagreement:
+            lines += [
+                "## Where the models disagree",
+                "",
+                "Largest point distance between the final shapes of two models "
+                "(same task, same planner, nominal plant):",
+                "",
+                disagreement,
+            ]
+    lines += ["## Failures", "", report.failures_section(results), "## Figures", ""]
+    lines += [f"![{name}]({name})" for name in figures]
+    (args.out / "report.md").write_text("\n".join(lines) + "\n")
+    failed = sum(1 for r in results if not r.get("success"))
+    print(
+        f"{len(results)} runs, {failed} without success, {wall:.1f} s; wrote {args.out}/report.md, "
+        "results.csv, results.json"
+    )
+    return EXIT_OK
+
+
+def cmd_reproduce(args) -> int:
+    return _batch(args, [args.model], f"Reproduction on the `{args.model}` cable", compare=False)
+
+
+def cmd_compare(args) -> int:
+    return _batch(args, args.models, "Comparison across cable models", compare=True)
+
+
+def cmd_validate(args) -> int:
+    from mjcable.validation import run_validation
+
+    return run_validation(args.out, quick=args.quick)
+
+
+def cmd_bench(args) -> int:
+    from mjcable.benchmarks import run_benchmarks
+
+    return run_benchmarks(args.what)
+
+
+def cmd_make_tasks(args) -> int:
+    from mjcable.taskgen import write_tasks
+
+    paths = write_tasks(args.out)
+    print(f"wrote {len(paths)} task files to {args.out}")
+    return EXIT_OK
+
+
+def cmd_check(args) -> int:
+    from mjcable.task import load_task
+
+    for path in args.tasks:
+        task = load_task(path)
+        print(f"{path}: ok ({task.setup}, N = {task.cable.points}, L = {task.cable.length} m)")
+    return EXIT_OK
+
+
+COMMANDS = {
+    "run": cmd_run,
+    "reproduce": cmd_reproduce,
+    "compare": cmd_compare,
+    "validate": cmd_validate,
+    "bench": cmd_bench,
+    "make-tasks": cmd_make_tasks,
+    "check": cmd_check,
+}

@@ -1,0 +1,82 @@
+"""The `equilibrium` planner: eq. 5 with a predicted cable shape in place of eqs. 6-7 alone.
+
+Each control step it predicts how the *whole* cable moves when the poses change, from the
+quasi-static shape model (:mod:`mjcable.shape_model`: the inextensible discrete elastica, which
+needs no mass, damping or stiffness magnitudes), and picks the bounded pose change that brings
+the measured shape closest to the current profile:
+
+    min_dg  || c_meas + J dg - c^kappa ||^2_Q + reg ||dg||^2    s.t.  |dg| <= eta * dt,
+                                                                      fixed coordinates held.
+
+- J = d(points)/d(poses) is exact (implicit function theorem) on the model's equilibrium branch,
+  which is followed by continuation along the commanded poses, started from the measured shape
+  and re-started from it whenever model and measurement drift apart by more than `resync_mm`.
+- The prediction is anchored on the *measured* shape (closed loop), so a plant that differs
+  from the model (stiffness, natural curvature, scatter, a MuJoCo chain) only perturbs J, not
+  the fixed point: the step is zero only where the measured shape can no longer be improved.
+- The length term of eq. 5 becomes a constraint: the model is inextensible, so the only way to
+  stretch the cable is to pull a taut one, and the step is limited so that the predicted pull
+  stays below `max_stretch` (1e-5 L by default), linearised like the rest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjcable.planners import PlannerContext, bounded_step
+from mjcable.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
+
+
+class EquilibriumPlanner:
+    def __init__(
+        self,
+        context: PlannerContext,
+        *,
+        resync_mm: float = 10.0,
+        reg: float = 1e-9,
+        max_stretch: float | None = None,
+    ):
+        self.context = context
+        self.model = ElasticaModel(context.n, context.l_s)
+        length = context.l_s * (context.n - 1)
+        self.max_stretch = 1e-5 * length if max_stretch is None else max_stretch
+        self.resync = resync_mm * 1e-3
+        self.reg = reg
+        self.eq: Equilibrium | None = None
+        self.resyncs = 0
+
+    def reset(self, measured: np.ndarray, poses: np.ndarray) -> None:
+        self.eq = self.model.solve_from_points(poses, measured)
+        self.resyncs = 0
+
+    def _track(self, measured: np.ndarray, poses: np.ndarray) -> Equilibrium:
+        eq = self.eq
+        try:
+            if eq is None or np.abs(eq.poses - poses).max() > 0.0:
+                eq = self.model.continue_to(eq, poses) if eq is not None else None
+        except EquilibriumNotFound:
+            eq = None
+        if eq is None or np.abs(eq.points - measured).max() > self.resync:
+            try:
+                eq = self.model.solve_from_points(poses, measured)
+                self.resyncs += 1
+            except EquilibriumNotFound:
+                if eq is None:
+                    raise
+        eq = self.model.stable_near(poses, eq, measured)
+        self.eq = eq
+        return eq
+
+    def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
+        eq = self._track(measured, poses)
+        jac, dstretch = self.model.jacobian(eq, with_stretch=True)
+        residual = (measured - profile).ravel()
+        dg = bounded_step(self.context, jac, residual, self.reg)
+        stretch = self.model.stretch(eq)
+        if stretch + dstretch @ dg.ravel() > self.max_stretch:
+            # The step would pull a taut cable: hold the predicted stretch at the limit instead.
+            weight = 1e3 * np.sqrt(self.context.n)
+            jac = np.vstack([jac, weight * dstretch])
+            residual = np.append(residual, weight * (stretch - self.max_stretch))
+            dg = bounded_step(self.context, jac, residual, self.reg)
+        return poses + dg

@@ -1,0 +1,309 @@
+"""Batch reports: results.csv / results.json, Markdown tables laid out like the paper's Tables 2
+and 3 with the paper's numbers beside ours, box plots (Figs. 7/10) and shape grids (Figs. 6/9)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mjcable.plots import plot_boxes, plot_shape_grid
+from mjcable.task import load_task
+
+#: The paper's Table 2 (UIDeform, BIDeform) and Table 3 (BMDeform): (e_max, e_mean, e_std) mm.
+PAPER = {
+    "UIDeform": {
+        1: (3.4, 2.1, 1.1),
+        2: (53.2, 28.4, 21.5),
+        3: (11.6, 4.6, 4.6),
+        4: (50.9, 24.0, 20.1),
+        5: (8.5, 4.1, 2.9),
+        6: (68.7, 31.7, 26.9),
+    },
+    "BIDeform": {
+        1: (3.3, 1.6, 1.0),
+        2: (2.7, 1.0, 1.0),
+        3: (16.0, 5.1, 5.0),
+        4: (3.4, 1.7, 1.2),
+        5: (2.9, 1.3, 1.1),
+        6: (3.1, 0.9, 1.1),
+    },
+    "BMDeform": {
+        1: (2.0, 1.5, 0.3),
+        2: (2.3, 0.8, 0.7),
+        3: (8.7, 2.8, 3.2),
+        4: (2.3, 1.0, 0.7),
+        5: (1.8, 0.8, 0.6),
+        6: (2.0, 1.3, 0.3),
+    },
+}
+
+CSV_KEYS = [
+    "task",
+    "setup",
+    "model",
+    "planner",
+    "mismatch",
+    "success",
+    "reason",
+    "e_max_mm",
+    "e_max_euclid_mm",
+    "e_mean_mm",
+    "e_std_mm",
+    "stages",
+    "stages_completed",
+    "sim_time_s",
+    "wall_time_s",
+    "best_reachable_e_mean_mm",
+]
+
+
+def _tc(task_name: str) -> int | None:
+    m = re.search(r"tc(\d+)", task_name)
+    return int(m.group(1)) if m else None
+
+
+def _f(value: Any, digits: int = 2) -> str:
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+        return f"{value:.{digits}f}"
+    return "-"
+
+
+def flat_row(summary: dict[str, Any]) -> dict[str, Any]:
+    row = {k: summary.get(k) for k in CSV_KEYS}
+    best = summary.get("best_reachable") or {}
+    row["best_reachable_e_mean_mm"] = best.get("e_mean_mm")
+    return row
+
+
+def write_tables(out_dir: Path, results: list[dict[str, Any]]) -> None:
+    rows = [flat_row(r) for r in results]
+    with open(out_dir / "results.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=CSV_KEYS)
+        writer.writeheader()
+        writer.writerows(rows)
+    slim = [{k: v for k, v in r.items() if k not in ("traceback",)} for r in results]
+    (out_dir / "results.json").write_text(json.dumps(slim, indent=1, allow_nan=True))
+
+
+def _metric_cells(r: dict[str, Any] | None) -> list[str]:
+    if r is None:
+        return ["-", "-", "-", "-"]
+    ok = "yes" if r.get("success") else "**no**"
+    return [_f(r.get("e_max_mm")), _f(r.get("e_mean_mm")), _f(r.get("e_std_mm")), ok]
+
+
+def paper_tables(results: list[dict[str, Any]], model: str, mismatch: bool) -> str:
+    """Tables 2 and 3 for one model (and plant variant), ours beside the paper's, per planner."""
+    by_key = {
+        (r.get("task"), r.get("planner")): r
+        for r in results
+        if r.get("model") == model and bool(r.get("mismatch")) == mismatch
+    }
+    planners = sorted({p for (_, p) in by_key})
+    variant = "mismatched plant" if mismatch else "plant equal to the planner's assumptions"
+    out = [f"### {model}, {variant}", ""]
+    for planner in planners:
+        out += [
+            f"**Table 2 (UIDeform vs BIDeform), planner `{planner}`** (mm; paper in brackets; "
+            "`ok` = run met the success tolerance)",
+            "",
+        ]
+        out.append(
+            "| TC | UI e_max | UI e_mean | UI e_std | UI ok | UI best one-arm e_mean "
+            "| BI e_max | BI e_mean | BI e_std | BI ok |"
+        )
+        out.append("|---|---|---|---|---|---|---|---|---|---|")
+        for tc in range(1, 7):
+            ui = by_key.get((f"uideform-tc{tc}", planner))
+            bi = by_key.get((f"bideform-tc{tc}", planner))
+            if ui is None and bi is None:
+                continue
+            cells = [f"TC{tc}"]
+            for setup, r in (("UIDeform", ui), ("BIDeform", bi)):
+                ours = _metric_cells(r)
+                paper = PAPER[setup][tc]
+                cells += [
+                    f"{ours[0]} ({paper[0]})",
+                    f"{ours[1]} ({paper[1]})",
+                    f"{ours[2]} ({paper[2]})",
+                    ours[3],
+                ]
+                if setup == "UIDeform":
+                    best = (r or {}).get("best_reachable") or {}
+                    cells.append(_f(best.get("e_mean_mm")) if best else "n/a (reachable)")
+            out.append("| " + " | ".join(cells) + " |")
+        out += ["", f"**Table 3 (BMDeform), planner `{planner}`** (mm; paper in brackets)", ""]
+        out.append("| | " + " | ".join(f"TC{tc}" for tc in range(1, 7)) + " |")
+        out.append("|---|" + "---|" * 6)
+        cells = {name: [] for name in ("e_max", "e_mean", "e_std", "ok")}
+        for tc in range(1, 7):
+            ours = _metric_cells(by_key.get((f"bmdeform-tc{tc}", planner)))
+            paper = PAPER["BMDeform"][tc]
+            cells["e_max"].append(f"{ours[0]} ({paper[0]})")
+            cells["e_mean"].append(f"{ours[1]} ({paper[1]})")
+            cells["e_std"].append(f"{ours[2]} ({paper[2]})")
+            cells["ok"].append(ours[3])
+        for name, values in cells.items():
+            out.append(f"| {name} | " + " | ".join(values) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def failures_section(results: list[dict[str, Any]]) -> str:
+    failed = [r for r in results if not r.get("success")]
+    if not failed:
+        return "All runs met the success tolerance.\n"
+    lines = [f"{len(failed)} of {len(results)} runs did not succeed:", ""]
+    for r in failed:
+        expected = (
+            " (expected: the desired shape breaks the setup's clamp)"
+            if r.get("expect_unreachable")
+            else ""
+        )
+        variant = " [mismatch]" if r.get("mismatch") else ""
+        lines.append(
+            f"- `{r.get('task')}` {r.get('model')} / {r.get('planner')}{variant}: "
+            f"{r.get('reason')}{expected}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _errors(r: dict[str, Any]) -> list[float]:
+    return list(r.get("point_errors_mm") or [])
+
+
+def figures(out_dir: Path, results: list[dict[str, Any]]) -> list[str]:
+    """Box plots and shape grids; returns the file names written."""
+    written = []
+    models = sorted({r.get("model") for r in results})
+    planners = sorted({r.get("planner") for r in results})
+    for mismatch in sorted({bool(r.get("mismatch")) for r in results}):
+        suffix = "_mismatch" if mismatch else ""
+        subset = [r for r in results if bool(r.get("mismatch")) == mismatch]
+        for model in models:
+            for planner in planners:
+                rs = {
+                    r["task"]: r
+                    for r in subset
+                    if r.get("model") == model and r.get("planner") == planner and "task" in r
+                }
+                if not rs:
+                    continue
+                groups: dict[str, dict[str, list[float]]] = defaultdict(dict)
+                for setup in ("UIDeform", "BIDeform"):
+                    for tc in range(1, 7):
+                        r = rs.get(f"{setup.lower()}-tc{tc}")
+                        if r:
+                            groups[f"TC{tc}"][setup] = _errors(r)
+                if groups:
+                    name = f"box_fig7_{model}_{planner}{suffix}.png"
+                    plot_boxes(
+                        out_dir / name,
+                        dict(groups),
+                        f"Fig. 7: point errors, {model}, {planner}{suffix}",
+                    )
+                    written.append(name)
+                groups = defaultdict(dict)
+                for tc in range(1, 7):
+                    r = rs.get(f"bmdeform-tc{tc}")
+                    if r:
+                        groups[f"TC{tc}"]["BMDeform"] = _errors(r)
+                if groups:
+                    name = f"box_fig10_{model}_{planner}{suffix}.png"
+                    plot_boxes(
+                        out_dir / name,
+                        dict(groups),
+                        f"Fig. 10: point errors, BMDeform, {model}, {planner}{suffix}",
+                    )
+                    written.append(name)
+        # Shape grids: per setup, all models and planners' final shapes on one panel per task.
+        for setup in ("UIDeform", "BIDeform", "BMDeform"):
+            panels = []
+            for tc in range(1, 7):
+                task_name = f"{setup.lower()}-tc{tc}"
+                rs = [r for r in subset if r.get("task") == task_name and r.get("final_shape")]
+                if not rs:
+                    continue
+                task = load_task(rs[0]["source"])
+                profiles = _profiles(out_dir, rs[0])
+                finals = {f"{r['model']} {r['planner']}": np.array(r["final_shape"]) for r in rs}
+                panels.append(
+                    {
+                        "initial": task.initial,
+                        "desired": task.desired,
+                        "profiles": profiles,
+                        "finals": finals,
+                        "title": task_name,
+                    }
+                )
+            if panels:
+                name = f"shapes_{setup.lower()}{suffix}.png"
+                plot_shape_grid(out_dir / name, panels, f"{setup}: final shapes{suffix}")
+                written.append(name)
+    return written
+
+
+def _profiles(out_dir: Path, summary: dict[str, Any]) -> list[np.ndarray]:
+    """Algorithm 1's profiles for a task, from any of its runs' log.npz (they are equal)."""
+    for folder in (out_dir / "runs").glob(f"{summary['task']}__*"):
+        log = folder / "log.npz"
+        if log.exists():
+            with np.load(log) as data:
+                return list(data["profiles"])
+    return []
+
+
+def model_disagreement(results: list[dict[str, Any]]) -> str:
+    """Where models disagree: the largest distance between final shapes, per task and planner."""
+    by = defaultdict(dict)
+    for r in results:
+        if r.get("final_shape") and not r.get("mismatch"):
+            by[(r["task"], r["planner"])][r["model"]] = np.array(r["final_shape"])
+    models = sorted({m for v in by.values() for m in v})
+    if len(models) < 2:
+        return ""
+    pairs = [(a, b) for i, a in enumerate(models) for b in models[i + 1 :]]
+    lines = [
+        "| task | planner | " + " | ".join(f"{a} vs {b} (mm)" for a, b in pairs) + " |",
+        "|---|---|" + "---|" * len(pairs),
+    ]
+    for (task, planner), shapes in sorted(by.items()):
+        cells = []
+        for a, b in pairs:
+            if a in shapes and b in shapes:
+                cells.append(_f(float(np.linalg.norm(shapes[a] - shapes[b], axis=1).max()) * 1e3))
+            else:
+                cells.append("-")
+        lines.append(f"| {task} | {planner} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def results_table(results: list[dict[str, Any]]) -> str:
+    lines = [
+        "| task | model | planner | plant | e_max | e_mean | e_std | ok | sim s | wall s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in sorted(
+        results,
+        key=lambda r: (
+            r.get("task", ""),
+            r.get("model", ""),
+            r.get("planner", ""),
+            bool(r.get("mismatch")),
+        ),
+    ):
+        lines.append(
+            f"| {r.get('task')} | {r.get('model')} | {r.get('planner')} | "
+            f"{'mismatch' if r.get('mismatch') else 'nominal'} | {_f(r.get('e_max_mm'))} | "
+            f"{_f(r.get('e_mean_mm'))} | {_f(r.get('e_std_mm'))} | "
+            f"{'yes' if r.get('success') else 'no'} | {_f(r.get('sim_time_s'), 1)} | "
+            f"{_f(r.get('wall_time_s'), 2)} |"
+        )
+    return "\n".join(lines) + "\n"

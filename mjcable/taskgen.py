@@ -1,0 +1,236 @@
+"""Makes the shipped task files: the paper's 18 test cases (Fig. 5 and Fig. 9), as equilibria.
+
+Each test case is given by grasp poses: the initial shape is the cable's equilibrium at the
+initial poses (reached by continuation from a straight cable, so it is at rest), and the desired
+shape is the equilibrium reached by moving the poses linearly from the initial to the goal poses
+(continuation along that path, so the desired shape is on a branch the cable can actually take).
+Both come from :class:`mjcable.shape_model.ElasticaModel`, the limit of the mass-spring model
+with rigid stretch springs; shapes depend on no stiffness magnitude.
+
+UIDeform and BIDeform share their six cases (Fig. 5, L = 0.70 m): TC1, TC3, TC5 keep end 1's
+angle, so one arm can reach them; TC2, TC4, TC6 rotate end 1, which UIDeform cannot do, so their
+UIDeform files say `expect_unreachable = true` (the paper's UIDeform fails exactly there).
+BMDeform has six cases of its own (Fig. 9, L = 0.50 m), far from the initial shape.
+
+Run `mjcable make-tasks --out tasks` to rewrite the files; they are deterministic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mjcable.geometry import resample_by_arclength, segment_angles, unit
+from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
+from mjcable.task import Cable, Task, task_from_dict, task_to_toml
+
+CABLE_70 = Cable(0.70, 10, 0.004, 100e6, 25.0, 0.02)
+CABLE_50 = Cable(0.50, 10, 0.004, 100e6, 25.0, 0.02)
+
+
+@dataclass(frozen=True)
+class Case:
+    tc: int
+    description: str
+    initial: tuple[tuple[float, float, float], tuple[float, float, float]]
+    goal: tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+# Poses (x, y, phi): end 1 then end 2. Fig. 5: end 1 is held at the origin.
+FIG5 = [
+    Case(
+        1,
+        "initial and desired shapes slightly different: an easy task",
+        ((0, 0, 0.15), (0.64, 0.06, -0.15)),
+        ((0, 0, 0.15), (0.62, 0.11, 0.10)),
+    ),
+    Case(
+        2,
+        "initial shape with a large negative slope, desired shape with a positive slope",
+        ((0, 0, -0.55), (0.56, -0.30, -0.20)),
+        ((0, 0, 0.50), (0.57, 0.27, 0.20)),
+    ),
+    Case(
+        3,
+        "flat initial shape; desired rises to about the middle, then runs horizontal",
+        ((0, 0, 0.0), (0.70, 0.0, 0.0)),
+        ((0, 0, 0.0), (0.62, 0.21, 0.0)),
+    ),
+    Case(
+        4,
+        "second half (near g2) concave down initially, concave up in the desired shape",
+        ((0, 0, 0.25), (0.60, 0.02, -0.70)),
+        ((0, 0, -0.25), (0.60, 0.02, 0.70)),
+    ),
+    Case(
+        5,
+        "a gentle smooth curve, a small deviation from the initial shape",
+        ((0, 0, 0.10), (0.67, 0.03, -0.10)),
+        ((0, 0, 0.10), (0.61, 0.16, 0.35)),
+    ),
+    Case(
+        6,
+        "like TC4, with the concavity change in the first half (near g1)",
+        ((0, 0, 0.60), (0.60, 0.05, -0.20)),
+        ((0, 0, -0.50), (0.60, 0.05, 0.25)),
+    ),
+]
+
+# Fig. 9 (BMDeform, L = 0.50 m): the cable starts far from the desired shape.
+FIG9 = [
+    Case(
+        1,
+        "straight cable moved up and bent into a shallow arc",
+        ((0.0, -0.25, 0.0), (0.50, -0.25, 0.0)),
+        ((0.05, 0.10, 0.30), (0.50, 0.10, -0.30)),
+    ),
+    Case(
+        2,
+        "an arc moved across and turned into an S shape",
+        ((0.0, -0.20, 0.40), (0.46, -0.20, -0.40)),
+        ((0.10, 0.15, -0.40), (0.55, 0.20, -0.40)),
+    ),
+    Case(
+        3,
+        "a strong inflection: the cable moved and bent into a sharp S",
+        ((0.0, -0.20, 0.0), (0.50, -0.20, 0.0)),
+        ((0.05, 0.10, 0.90), (0.42, 0.12, 0.90)),
+    ),
+    Case(
+        4,
+        "a C shape moved and opened into a wide arc the other way",
+        ((0.05, -0.10, 0.90), (0.40, -0.10, -0.90)),
+        ((0.10, 0.25, -0.50), (0.55, 0.25, 0.50)),
+    ),
+    Case(
+        5,
+        "a straight cable translated and slightly bent: the easiest case",
+        ((0.0, -0.20, 0.0), (0.50, -0.20, 0.0)),
+        ((0.10, 0.05, 0.15), (0.59, 0.05, -0.15)),
+    ),
+    Case(
+        6,
+        "a straight cable rotated by 45 degrees and bent",
+        ((0.0, -0.20, 0.0), (0.50, -0.20, 0.0)),
+        ((0.10, -0.10, 0.80), (0.40, 0.25, 0.60)),
+    ),
+]
+
+
+def _hermite_guess(cable: Cable, poses: np.ndarray) -> np.ndarray:
+    """Segment angles of a cubic Hermite curve between the poses, resampled to N points."""
+    p1, p2 = poses[0, :2], poses[1, :2]
+    t1, t2 = unit(poses[0, 2]), unit(poses[1, 2])
+    s = np.linspace(0.0, 1.0, 400)[:, None]
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    curve = h00 * p1 + h10 * cable.length * t1 + h01 * p2 + h11 * cable.length * t2
+    return segment_angles(resample_by_arclength(curve, cable.points))
+
+
+def _shapes(cable: Cable, case: Case) -> tuple[np.ndarray, np.ndarray]:
+    model = ElasticaModel(cable.points, cable.segment_length)
+    start = np.array(case.initial, float)
+    goal = np.array(case.goal, float)
+    eq = model.solve(start, _hermite_guess(cable, start))
+    if not eq.stable:
+        raise RuntimeError(f"TC{case.tc}: the initial equilibrium is unstable")
+    initial = eq.points
+    arc = np.linspace(0.0, 1.0, cable.points - 1)
+    bumps = [a * np.sin(k * np.pi * arc) for k in (1, 2) for a in (0.05, -0.05)]
+    for fraction in np.linspace(0.0, 1.0, 41)[1:]:
+        poses = start + (goal - start) * fraction
+        try:
+            nxt = model.continue_to(eq, poses)
+        except EquilibriumNotFound:
+            nxt = None
+        if (
+            nxt is None or not nxt.stable
+        ):  # leaving a straight cable: a bifurcation, take the nearest stable branch
+            tries = []
+            for b in bumps:
+                try:
+                    tries.append(model.solve(poses, eq.theta + b))
+                except EquilibriumNotFound:
+                    pass
+            tries = [t for t in tries if t.stable]
+            if not tries:
+                raise RuntimeError(f"TC{case.tc}: no stable equilibrium on the way to the goal")
+            nxt = min(tries, key=lambda t: np.abs(t.points - eq.points).max())
+        eq = nxt
+    return initial, eq.points
+
+
+def make_tasks() -> list[Task]:
+    tasks = []
+    for case in FIG5:
+        initial, desired = _shapes(CABLE_70, case)
+        one_arm = case.initial[0] == case.goal[0]
+        for setup in ("UIDeform", "BIDeform"):
+            unreachable = setup == "UIDeform" and not one_arm
+            note = (
+                " End 1 must rotate, which UIDeform cannot: expected to fail."
+                if unreachable
+                else ""
+            )
+            tasks.append(
+                _task(
+                    f"{setup.lower()}-tc{case.tc}",
+                    setup,
+                    f"Fig. 5 TC{case.tc}: {case.description}.{note}",
+                    CABLE_70,
+                    initial,
+                    desired,
+                    unreachable,
+                )
+            )
+    for case in FIG9:
+        initial, desired = _shapes(CABLE_50, case)
+        tasks.append(
+            _task(
+                f"bmdeform-tc{case.tc}",
+                "BMDeform",
+                f"Fig. 9 TC{case.tc}: {case.description}.",
+                CABLE_50,
+                initial,
+                desired,
+                False,
+            )
+        )
+    return tasks
+
+
+def _task(name, setup, description, cable, initial, desired, unreachable) -> Task:
+    data = {
+        "name": name,
+        "setup": setup,
+        "description": description,
+        "cable": {
+            "length": cable.length,
+            "points": cable.points,
+            "diameter": cable.diameter,
+            "youngs_modulus": cable.youngs_modulus,
+            "damping": cable.damping,
+            "linear_density": cable.linear_density,
+        },
+        "shape": {"initial": initial.tolist(), "desired": desired.tolist()},
+    }
+    if unreachable:
+        data["expect_unreachable"] = True
+    return task_from_dict(data, f"<generated {name}>")
+
+
+def write_tasks(directory: str | Path) -> list[Path]:
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for task in make_tasks():
+        path = directory / f"{task.name}.toml"
+        path.write_text(
+            "# Made by `mjcable make-tasks` (mjcable/taskgen.py); edit the poses there.\n"
+            + task_to_toml(task)
+        )
+        paths.append(path)
+    return paths

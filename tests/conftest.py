@@ -1,0 +1,53 @@
+"""Shared fixtures: small tasks built in code, and the Menagerie location for the arm tests."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjcable.task import task_from_dict
+
+REPO = Path(__file__).resolve().parents[1]
+TASKS = REPO / "tasks"
+SHARED_MENAGERIE = REPO.parent / "shared" / "menagerie"
+
+if "MJCABLE_MENAGERIE" not in os.environ and SHARED_MENAGERIE.is_dir():
+    os.environ["MJCABLE_MENAGERIE"] = str(SHARED_MENAGERIE)
+
+
+def straight(n: int, length: float, y: float = 0.0) -> list[list[float]]:
+    return [[length * i / (n - 1), y] for i in range(n)]
+
+
+def task_dict(**changes) -> dict:
+    """A valid straight-cable BMDeform task as a dict; keyword changes replace top-level keys."""
+    n, length = 10, 0.7
+    data = {
+        "name": "unit",
+        "setup": "BMDeform",
+        "description": "a test task",
+        "cable": {
+            "length": length,
+            "points": n,
+            "diameter": 0.004,
+            "youngs_modulus": 100e6,
+            "damping": 25.0,
+            "linear_density": 0.02,
+        },
+        "shape": {"initial": straight(n, length), "desired": straight(n, length, 0.01)},
+    }
+    data.update(changes)
+    return data
+
+
+@pytest.fixture
+def straight_task():
+    return task_from_dict(task_dict(), "<test>")
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(1234)

@@ -1,0 +1,44 @@
+"""A quasi-static test plant: the cable is always at the elastica equilibrium for its poses.
+
+Only for tests of the planners and the runner in isolation (no dynamics, no MuJoCo). It takes
+the task's `[plant]` mismatch into account, so it can differ from the planner's model."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjcable.errors import PlantFailure
+from mjcable.geometry import poses_from_shape
+from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
+
+
+class QuasiStaticPlant:
+    def __init__(self, task, **_):
+        n = task.cable.points
+        self.model = ElasticaModel(
+            n,
+            task.cable.segment_length,
+            task.plant.joint_factors(n - 2),
+            np.full(n - 2, task.plant.natural_curvature),
+        )
+        self.g = poses_from_shape(task.initial)
+        self.eq = self.model.solve_from_points(self.g, task.initial)
+        self.time = 0.0
+
+    def measure(self):
+        return self.eq.points.copy()
+
+    def poses(self):
+        return self.g.copy()
+
+    def move(self, target, duration):
+        try:
+            eq = self.model.continue_to(self.eq, target)
+            self.eq = self.model.stable_near(target, eq, self.eq.points)
+        except EquilibriumNotFound as exc:
+            raise PlantFailure(f"quasi-static plant: {exc}") from None
+        self.g = np.array(target, float)
+        self.time += duration
+
+    def diagnostics(self):
+        return {}

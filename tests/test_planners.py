@@ -1,0 +1,82 @@
+"""The planners alone, on a quasi-static plant, and the bounded least-squares solver."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import TASKS
+from scipy.optimize import lsq_linear
+
+from mjcable import plants
+from mjcable.geometry import poses_from_shape
+from mjcable.planners import PlannerContext, make_planner
+from mjcable.planners.boxls import box_lsq
+from mjcable.runner import RunConfig, run_task
+from mjcable.task import PlantMismatch, load_task
+
+plants.PLANTS.setdefault("quasi-static", "qs_plant:QuasiStaticPlant")
+
+
+def test_box_lsq_matches_scipy(rng):
+    for _ in range(200):
+        n = rng.integers(1, 7)
+        a = rng.normal(size=(12, n))
+        b = rng.normal(size=12)
+        lo = -rng.uniform(0, 1, n)
+        hi = rng.uniform(0, 1, n)
+        x = box_lsq(a, b, lo, hi)
+        ref = lsq_linear(a, b, bounds=(lo, hi), method="bvls", tol=1e-14).x
+        assert np.all(x >= lo - 1e-15) and np.all(x <= hi + 1e-15)
+        assert np.sum((a @ x - b) ** 2) <= np.sum((a @ ref - b) ** 2) + 1e-10
+
+
+@pytest.mark.parametrize("name", ["paper", "equilibrium"])
+@pytest.mark.parametrize("setup", ["UIDeform", "BIDeform", "BMDeform"])
+def test_steps_respect_bounds_and_fixed_coordinates(name, setup, rng):
+    task = load_task(TASKS / f"{setup.lower()}-tc5.toml")
+    ctx = PlannerContext.from_task(task)
+    planner = make_planner(name, ctx)
+    poses = poses_from_shape(task.initial)
+    planner.reset(task.initial, poses)
+    nxt = planner.plan(task.initial, poses, task.desired)
+    dg = np.abs(nxt - poses)
+    assert np.all(dg <= ctx.step_bound * (1 + 1e-12))
+    assert np.all(dg[~task.dof] == 0.0)
+    assert dg.max() > 0  # it does move toward a different shape
+
+
+def test_paper_planner_puts_the_grippers_at_the_profile_ends():
+    task = load_task(TASKS / "bmdeform-tc5.toml")
+    ctx = PlannerContext.from_task(task)
+    planner = make_planner("paper", ctx)
+    poses = poses_from_shape(task.initial)
+    target = task.initial + [0.002, 0.001]  # a small shift: reachable within a few steps
+    for _ in range(20):  # interior measured on the target: the length term is then satisfied too
+        poses = planner.plan(target, poses, target)
+    assert np.allclose(poses[:, :2], target[[0, -1]], atol=1e-6)
+
+
+def _run(name, planner, mismatch=None):
+    task = load_task(TASKS / f"{name}.toml")
+    if mismatch is not None:
+        task = task.with_plant(mismatch)
+    return run_task(task, RunConfig(model="quasi-static", planner=planner)).summary
+
+
+@pytest.mark.parametrize("name", ["bideform-tc1", "bideform-tc2", "bmdeform-tc2"])
+def test_equilibrium_planner_reaches_reachable_targets(name):
+    s = _run(name, "equilibrium")
+    assert s["success"], s["reason"]
+    assert s["e_mean_mm"] < 0.1
+
+
+def test_equilibrium_planner_closes_the_loop_on_a_mismatched_cable():
+    s = _run("bideform-tc2", "equilibrium", PlantMismatch(1.5, 0.03, 0.3, 0))
+    assert s["success"], s["reason"]
+    assert s["e_mean_mm"] < 1.0
+
+
+def test_one_arm_cannot_reach_a_target_that_needs_end_one_to_turn():
+    s = _run("uideform-tc2", "equilibrium")
+    assert not s["success"] and "final error above tolerance" in s["reason"]
+    assert s["e_mean_mm"] > 10.0

@@ -1,0 +1,107 @@
+"""The planner's shape model: equilibria, exact Jacobians, branch continuation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
+
+N, L = 10, 0.7
+LS = L / (N - 1)
+
+
+def _bent():
+    model = ElasticaModel(N, LS)
+    poses = np.array([[0.0, 0.0, 0.3], [0.55, 0.1, -0.2]])
+    guess = np.linspace(0.6, -0.6, N - 1)
+    return model, model.solve(poses, guess)
+
+
+def test_equilibrium_is_stationary_and_inextensible():
+    model, eq = _bent()
+    assert eq.stable
+    gaps = np.linalg.norm(np.diff(eq.points, axis=0), axis=1)
+    assert np.allclose(gaps, LS, rtol=0, atol=1e-12)
+    assert np.allclose(eq.points[0], [0, 0]) and np.allclose(eq.points[-1], [0.55, 0.1], atol=1e-9)
+    # Constrained stationarity: a feasible perturbation changes the energy at second order only.
+    # Check the KKT residual directly.
+    f, _ = model._residual(eq.theta, eq.mu, eq.poses)
+    assert np.abs(f).max() < 1e-10
+
+
+def test_jacobian_matches_finite_differences():
+    model, eq = _bent()
+    jac, dstretch = model.jacobian(eq, with_stretch=True)
+    step = 1e-6
+    fd = np.zeros_like(jac)
+    fd_s = np.zeros(6)
+    for k in range(6):
+        dp = np.zeros(6)
+        dp[k] = step
+        plus = model.solve(eq.poses + dp.reshape(2, 3), eq.theta, eq.mu)
+        minus = model.solve(eq.poses - dp.reshape(2, 3), eq.theta, eq.mu)
+        fd[:, k] = (plus.points - minus.points).ravel() / (2 * step)
+        fd_s[k] = (model.stretch(plus) - model.stretch(minus)) / (2 * step)
+    assert np.abs(jac - fd).max() / np.abs(jac).max() < 1e-6
+    assert np.abs(dstretch - fd_s).max() <= 1e-6 * max(1e-12, np.abs(fd_s).max()) + 1e-12
+
+
+def test_shape_does_not_depend_on_stiffness_magnitude():
+    model, eq = _bent()
+    stiff = ElasticaModel(N, LS, weights=np.full(N - 2, 37.0))
+    eq2 = stiff.solve(eq.poses, eq.theta)
+    assert np.allclose(eq.points, eq2.points, atol=1e-10)
+
+
+def test_uniform_natural_curvature_does_not_change_a_clamped_shape():
+    # sum of joint angles is fixed by the clamps, so a uniform rest angle only adds a constant.
+    model, eq = _bent()
+    curved = ElasticaModel(N, LS, rest_angles=np.full(N - 2, 0.03))
+    eq2 = curved.solve(eq.poses, eq.theta)
+    assert np.allclose(eq.points, eq2.points, atol=1e-10)
+
+
+def test_buckled_clamped_cable_is_symmetric_and_stable():
+    model = ElasticaModel(N, LS)
+    poses = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0]])
+    bump = 0.3 * np.sin(2 * np.pi * np.linspace(0, 1, N - 1))
+    eq = model.solve(poses, bump)
+    assert eq.stable
+    mirrored = eq.points[::-1].copy()
+    mirrored[:, 0] = 0.6 - mirrored[:, 0]
+    assert np.allclose(eq.points, mirrored, atol=1e-6)  # the stiff end spring: ~0.5 um
+
+
+def test_straight_pushed_cable_is_unstable_and_stable_near_finds_the_buckled_one():
+    model = ElasticaModel(N, LS)
+    poses = np.array([[0.0, 0.0, 0.0], [0.69, 0.0, 0.0]])
+    straight = model.solve(poses, np.zeros(N - 1))
+    assert not straight.stable
+    buckled = model.stable_near(poses, straight, straight.points)
+    assert buckled.stable and np.abs(buckled.points[:, 1]).max() > 0.01
+
+
+def test_continuation_follows_a_branch_and_out_of_reach_shows_as_stretch():
+    model, eq = _bent()
+    far = eq.poses.copy()
+    far[1, :2] = [0.62, 0.2]
+    eq2 = model.continue_to(eq, far)
+    assert np.allclose(eq2.points[-1], [0.62, 0.2], atol=1e-6)
+    assert abs(model.stretch(eq2)) < 1e-6
+    pulled = model.continue_to(eq, np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]))
+    assert model.stretch(pulled) == pytest.approx(2.0 - L, rel=1e-6)
+
+
+def test_newton_failure_is_reported():
+    model, eq = _bent()
+    with pytest.raises(EquilibriumNotFound):
+        model.solve(eq.poses, eq.theta + 3.0, max_iter=2)
+
+
+def test_taut_cable_pulled_reports_stretch():
+    model = ElasticaModel(N, LS)
+    taut = model.solve(np.array([[0.0, 0.0, 0.0], [L, 0.0, 0.0]]), np.zeros(N - 1))
+    assert abs(model.stretch(taut)) < 1e-12
+    pulled = model.solve(np.array([[0.0, 0.0, 0.0], [L + 1e-4, 0.0, 0.0]]), taut.theta)
+    assert model.stretch(pulled) == pytest.approx(1e-4, rel=1e-6)
