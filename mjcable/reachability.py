@@ -1,5 +1,6 @@
 """The best shape error a setup can achieve on a task, whatever the path: for the UIDeform cases
-whose desired shape breaks the clamp (TC2, TC4, TC6), how close one arm could get.
+whose desired shape breaks the clamp (TC2, TC4, TC6), how close one arm could get; and, on a
+mismatched cable, how close any planner could get (an oracle that knows the plant's statics).
 
 Levenberg-Marquardt over the setup's free pose coordinates on the planner's shape model
 (:mod:`mjcable.shape_model`), every trial pose reached by branch continuation from the initial
@@ -54,12 +55,26 @@ def _descend(model, eq, desired, free, iterations=150):
     return eq
 
 
-def best_error(task: Task) -> dict:
-    """Best metrics (mm) one can reach on `task` with its setup's free coordinates."""
-    model = ElasticaModel(task.cable.points, task.cable.segment_length)
+def plant_statics(task: Task) -> ElasticaModel:
+    """The quasi-static model of the *simulated* cable, `[plant]` mismatch included: what an
+    oracle that knew the plant's stiffness scatter and rest angles would use."""
+    n = task.cable.points
+    return ElasticaModel(
+        n,
+        task.cable.segment_length,
+        task.plant.joint_factors(n - 2),
+        np.full(n - 2, task.plant.natural_curvature),
+    )
+
+
+def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
+    """Best metrics (mm) one can reach on `task` with its setup's free coordinates, on `model`
+    (default: the planner's nominal model)."""
+    if model is None:
+        model = ElasticaModel(task.cable.points, task.cable.segment_length)
     free = task.dof.ravel()
     g0 = poses_from_shape(task.initial)
-    eq0 = model.solve_from_points(g0, task.initial)
+    eq0 = model.stable_near(g0, model.solve_from_points(g0, task.initial), task.initial)
     goal = poses_from_shape(task.desired)
     goal[:, 2] = g0[:, 2] + (goal[:, 2] - g0[:, 2] + np.pi) % (2 * np.pi) - np.pi
     starts = [g0.copy()]
@@ -67,11 +82,22 @@ def best_error(task: Task) -> dict:
     aimed[free] = goal.ravel()[free]
     starts.append(aimed.reshape(2, 3))
     best = None
+    candidates = []
     for start in starts:
         try:
             eq = eq0
             for s in np.linspace(0.0, 1.0, 21)[1:]:
                 eq = _move(model, eq, g0 + (start - g0) * s)
+            candidates.append(eq)
+        except EquilibriumNotFound:
+            continue
+    if not task.expect_unreachable:  # the desired shape's own poses, on the branch nearest it
+        try:
+            candidates.append(model.solve_from_points(goal, task.desired))
+        except EquilibriumNotFound:
+            pass
+    for eq in candidates:
+        try:
             eq = _descend(model, eq, task.desired, free)
         except EquilibriumNotFound:
             continue

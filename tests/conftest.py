@@ -14,8 +14,11 @@ REPO = Path(__file__).resolve().parents[1]
 TASKS = REPO / "tasks"
 SHARED_MENAGERIE = REPO.parent / "shared" / "menagerie"
 
+# The arm tests load the KUKA iiwa 14 from the shared Menagerie copy when there is one (CI and
+# these machines cannot clone the Menagerie); off-screen rendering uses Mesa's EGL on the CPU.
 if "MJCABLE_MENAGERIE" not in os.environ and SHARED_MENAGERIE.is_dir():
     os.environ["MJCABLE_MENAGERIE"] = str(SHARED_MENAGERIE)
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def straight(n: int, length: float, y: float = 0.0) -> list[list[float]]:

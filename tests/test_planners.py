@@ -11,6 +11,7 @@ from mjcable import plants
 from mjcable.geometry import poses_from_shape
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.planners.boxls import box_lsq
+from mjcable.reachability import best_error, plant_statics
 from mjcable.runner import RunConfig, run_task
 from mjcable.task import PlantMismatch, load_task
 
@@ -71,9 +72,16 @@ def test_equilibrium_planner_reaches_reachable_targets(name):
 
 
 def test_equilibrium_planner_closes_the_loop_on_a_mismatched_cable():
-    s = _run("bideform-tc2", "equilibrium", PlantMismatch(1.5, 0.03, 0.3, 0))
-    assert s["success"], s["reason"]
-    assert s["e_mean_mm"] < 1.0
+    """On a cable with +-30 % stiffness scatter the desired shape is no longer an equilibrium:
+    the planner must come within 10 % of the best any pose could give (an oracle on the plant's
+    own statics), with no knowledge of the scatter."""
+    mismatch = PlantMismatch(1.5, 0.03, 0.3, 0)
+    task = load_task(TASKS / "bideform-tc2.toml").with_plant(mismatch)
+    oracle = best_error(task, plant_statics(task))
+    s = _run("bideform-tc2", "equilibrium", mismatch)
+    assert s["e_mean_mm"] <= 1.1 * oracle["e_mean_mm"] + 0.05
+    nominal = _run("bideform-tc2", "equilibrium")
+    assert nominal["e_mean_mm"] < 0.1
 
 
 def test_one_arm_cannot_reach_a_target_that_needs_end_one_to_turn():
