@@ -1,0 +1,428 @@
+"""The MuJoCo multi-body cable held by two ideal grippers: :class:`MujocoCablePlant`.
+
+The cable is :mod:`mjcable.mjchain`'s capsule chain (M capsules, M - 1 stiff, damped ball
+joints) built from the task (its ``[plant]`` mismatch included, see
+:meth:`~mjcable.mjchain.ChainParams.from_task`). Task coordinates are world (x, y); the cable's
+axis lies in the plane z = d/2, just touching a table whose top is z = 0.
+
+Choices made here
+-----------------
+- Ideal grippers. Each gripper is a body with three joints (slide x, slide y, hinge z: its qpos
+  *is* the pose g = (x, y, phi)) and a large mass (100 kg), driven kinematically: before every
+  physics step its qpos is set to the linearly interpolated commanded pose and its qvel to the
+  commanded velocity, so the simulated cable sees the grippers' true motion. (Mocap bodies have
+  no velocity in MuJoCo, so a weld to one lags behind a moving gripper by about
+  2 * timeconst * speed: 1 mm at 0.2 m/s. With the velocity fed forward the weld residual is
+  micrometres except for a step or two after a sudden change of velocity.) End 1's capsule is a
+  child of gripper 1 (exact); end 2's capsule is welded to gripper 2 (mjchain's near-hard weld).
+- ``move(target, duration)`` runs ``max(1, round(duration / timestep))`` steps, so ``time``
+  counts whole steps. Angles are interpolated the short way round (their difference wrapped to
+  (-pi, pi]); afterwards :meth:`poses` returns ``target`` itself.
+- Plane. By default the capsules have gravity compensation (``gravcomp = 1``) and no contacts:
+  the cable floats in its plane, and since every load is in-plane the plane is kept by symmetry,
+  not by any out-of-plane stiffness beyond the ball joints' isotropic springs; the largest
+  out-of-plane node deviation is measured after every move. With ``on_table=True`` the cable
+  feels gravity and rests on the table (capsule-table contacts only, sliding friction
+  ``friction``, elliptic cones), for hysteresis studies.
+- Integration: ``implicitfast`` (joint damping implicit), 2 ms steps; dense Jacobians and PGS
+  for the floating cable, sparse Jacobians, Newton and elliptic cones on the table (the fastest
+  of each, measured); MuJoCo's auto-reset on bad accelerations is disabled so that a divergence
+  is reported, not hidden.
+- The cable starts at rest in ``task.initial`` (laid by :func:`mjcable.mjchain.layout_angles`)
+  and is not relaxed first. Task shapes are equilibria of the paper's N-point model; the chain
+  holds them to micrometres only when it *is* that model (``segments = N - 1``, "paper" ends,
+  any law). A finer chain is a better rod: with 20 segments it settles ~1 cm from the 10-point
+  shapes (their discretisation error), so it starts moving on the first step.
+- Plant mismatch: ``joint_factors`` and ``natural_curvature`` of the task's ``[plant]`` act per
+  chain joint (see :meth:`~mjcable.mjchain.ChainParams.from_task`). A uniform rest curvature or
+  stiffness scale changes the clamps' moments but no clamped equilibrium shape; only the scatter
+  (and dynamics, friction) changes shapes.
+- Health after every move: a non-finite state or any MuJoCo warning raises
+  ``PlantFailure("diverged: ...")``; a stretch beyond ``max_strain`` raises
+  ``PlantFailure("overstretched: ...")``. The capsules are rigid, so the only stretch is the gap
+  the weld leaves between the cable's tip and gripper 2; the strain is that gap over l_s (how the
+  planner's last segment c_{N-1}-c_N sees it). A ball joint bent past 170 degrees raises
+  ``PlantFailure("overbent: ...")`` (its spring flips at 180). After a failure, moves are refused
+  with the same reason.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from mjcable import mjchain
+from mjcable.errors import ConfigError, PlantFailure
+from mjcable.geometry import poses_from_shape, wrap_angle
+from mjcable.task import Task
+
+_GRIPPER_MASS = 100.0  # kg; the weld's reaction barely moves it, and it is reset every step
+_MAX_BEND = math.radians(170.0)
+
+#: Marker colours for :meth:`MujocoCablePlant.render` (RGBA).
+MARKER_COLOURS = {
+    "desired": (0.1, 0.85, 0.2, 0.9),
+    "current": (0.0, 0.85, 0.95, 0.9),
+    "measured": (0.0, 0.85, 0.95, 0.9),
+}
+_OTHER_COLOURS = ((1.0, 0.3, 0.8, 0.9), (1.0, 0.9, 0.1, 0.9), (0.6, 0.4, 1.0, 0.9))
+
+
+def _number(name: str, value: Any, lower: float = 0.0, strict: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{name}: expected a finite number, got {value!r}")
+    if value < lower or (strict and value == lower):
+        raise ConfigError(
+            f"{name}: expected a number {'>' if strict else '>='} {lower}, got {value!r}"
+        )
+    return float(value)
+
+
+class MujocoCablePlant:
+    """The MuJoCo capsule chain with ideal grippers (see the module docstring)."""
+
+    def __init__(
+        self,
+        task: Task,
+        *,
+        segments: int = 20,
+        timestep: float = 0.002,
+        bending_law: str = "continuum",
+        end_treatment: str = "paper",
+        on_table: bool = False,
+        friction: float = 0.3,
+        max_strain: float = 0.05,
+        damping: float | None = None,
+        armature: float | None = None,
+    ):
+        if isinstance(segments, bool) or not isinstance(segments, int) or segments < 3:
+            raise ConfigError(f"segments: expected an integer >= 3, got {segments!r}")
+        if bending_law not in mjchain.BENDING_LAWS:
+            raise ConfigError(
+                f"bending_law: expected one of {', '.join(mjchain.BENDING_LAWS)}, "
+                f"got {bending_law!r}"
+            )
+        if end_treatment not in mjchain.END_TREATMENTS:
+            raise ConfigError(
+                f"end_treatment: expected one of {', '.join(mjchain.END_TREATMENTS)}, "
+                f"got {end_treatment!r}"
+            )
+        if not isinstance(on_table, bool):
+            raise ConfigError(f"on_table: expected true or false, got {on_table!r}")
+        self.timestep = _number("timestep", timestep)
+        self.max_strain_limit = _number("max_strain", max_strain)
+        self.friction = _number("friction", friction, strict=False)
+        if damping is not None:
+            damping = _number("damping", damping, strict=False)
+        if armature is not None:
+            armature = _number("armature", armature, strict=False)
+        self.task = task
+        self.on_table = on_table
+        cable = task.cable
+        self.params = mjchain.ChainParams.from_task(
+            task,
+            segments=segments,
+            bending_law=bending_law,
+            end_treatment=end_treatment,
+            damping=damping,
+            armature=armature,
+            gravcomp=0.0 if on_table else 1.0,
+            contype=1 if on_table else 0,
+            conaffinity=0,
+            friction=self.friction,
+        )
+        self.z = 0.5 * cable.diameter  # the cable's plane
+        self._poses = poses_from_shape(task.initial)
+        self._drive = self._poses.copy()  # driven poses (angles continuous)
+
+        spec = self._build_spec()
+        try:
+            self.handles = mjchain.add_chain(
+                spec, mjchain.find_body(spec, "grip1"), self.params, task.initial, holder="grip2"
+            )
+        except ValueError as exc:
+            raise PlantFailure(f"cannot lay the chain along the initial shape: {exc}") from None
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m, d = self.model, self.data
+        self._qadr = np.array(
+            [[m.joint(f"grip{e}_{c}").qposadr[0] for c in ("x", "y", "phi")] for e in (1, 2)]
+        )
+        self._vadr = np.array(
+            [[m.joint(f"grip{e}_{c}").dofadr[0] for c in ("x", "y", "phi")] for e in (1, 2)]
+        )
+        self._ball_w = np.array([m.joint(j).qposadr[0] for j in self.handles.joints])
+        self._ball_dofs = np.concatenate(
+            [m.joint(j).dofadr[0] + np.arange(3) for j in self.handles.joints]
+        )
+        self._nodes = mjchain.node_site_ids(m, self.handles)
+        self._tip = m.site(self.handles.tip_site).id
+        self._hold = m.site(self.handles.hold_site).id
+        d.qpos[self._qadr] = self._drive
+        mjchain.set_shape(m, d, self.handles)
+        mujoco.mj_forward(m, d)
+
+        self._steps = 0
+        self._failure: str | None = None
+        self._max_plane = 0.0
+        self._max_strain = 0.0
+        self._max_gap = 0.0
+        self._max_angle_gap = 0.0
+        self._max_bend = 0.0
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._check()
+
+    # -- scene ---------------------------------------------------------------------------------
+
+    def _build_spec(self) -> mujoco.MjSpec:
+        spec = mujoco.MjSpec()
+        spec.modelname = "mjcable_mujoco_cable"
+        opt = spec.option
+        opt.timestep = self.timestep
+        opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        opt.gravity = [0.0, 0.0, -9.81]
+        if self.on_table:  # measured fastest: ~0.3 ms per step with ~20 contacts (M = 20)
+            opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+            opt.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE
+            opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+        else:  # ~0.05 ms per step (M = 20): one weld, no contacts
+            opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+            opt.solver = mujoco.mjtSolver.mjSOL_PGS
+        autoreset = getattr(mujoco.mjtDisableBit, "mjDSBL_AUTORESET", None)
+        if autoreset is not None:
+            opt.disableflags |= int(autoreset)
+        visual = getattr(spec.visual, "global_", None) or getattr(
+            spec.visual, "global"
+        )  # 3.2: global
+        visual.offwidth = 1920
+        visual.offheight = 1088
+
+        # Table (collides only in on_table mode; the capsules never collide with each other).
+        x0, x1, y0, y1 = -0.45, 1.15, -0.6, 0.6
+        spec.worldbody.add_geom(
+            name="table",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.02],
+            pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), -0.02],
+            rgba=[0.78, 0.74, 0.68, 1.0],
+            contype=0,
+            conaffinity=1 if self.on_table else 0,
+            friction=[self.friction, 0.005, 0.0001],
+        )
+        # Top-down camera over the workspace (image up = +y).
+        spec.worldbody.add_camera(name="top", pos=[0.35, 0.0, 1.6], quat=[1.0, 0, 0, 0], fovy=45.0)
+
+        for e in (1, 2):
+            body = spec.worldbody.add_body(name=f"grip{e}", pos=[0.0, 0.0, self.z])
+            body.add_joint(name=f"grip{e}_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+            body.add_joint(name=f"grip{e}_y", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
+            body.add_joint(name=f"grip{e}_phi", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+            body.mass = _GRIPPER_MASS
+            body.inertia = [1.0, 1.0, 1.0]
+            body.ipos = [0.0, 0.0, 0.0]  # MuJoCo 3.2 leaves ipos and iquat unset
+            body.iquat = [1.0, 0.0, 0.0, 0.0]
+            if hasattr(body, "explicitinertial"):
+                body.explicitinertial = True
+            # Visual only: a small block around the held end, along the cable direction.
+            sign = -1.0 if e == 1 else 1.0
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[0.012, 0.008, 0.008],
+                pos=[sign * 0.012, 0.0, 0.008],
+                rgba=[0.3, 0.3, 0.35, 1.0],
+                contype=0,
+                conaffinity=0,
+                mass=_GRIPPER_MASS,  # used where the compiler takes inertia from geoms
+            )
+        return spec
+
+    # -- protocol ------------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since construction (whole steps)."""
+        return self._steps * self.timestep
+
+    def measure(self) -> np.ndarray:
+        """The task's N points, resampled by arc length along the chain's nodes."""
+        return mjchain.measure(
+            self.model, self.data, self.handles, self.task.cable.points, self._nodes
+        )
+
+    def poses(self) -> np.ndarray:
+        return self._poses.copy()
+
+    def move(self, target: np.ndarray, duration: float) -> None:
+        if self._failure is not None:
+            raise PlantFailure(self._failure)
+        target = np.array(target, dtype=float)
+        if target.shape != (2, 3):
+            raise ValueError(f"target must have shape (2, 3), got {target.shape}")
+        if not np.isfinite(target).all():
+            raise PlantFailure(f"diverged: non-finite target poses {target.tolist()}")
+        if not (duration >= 0.0 and math.isfinite(duration)):
+            raise ValueError(f"duration must be a finite number >= 0, got {duration!r}")
+        dt = self.timestep
+        steps = max(1, round(duration / dt))
+        start = self._drive
+        delta = target - self._poses
+        delta[:, 2] = wrap_angle(target[:, 2] - self._drive[:, 2])  # the short way round
+        end = start + delta
+        velocity = delta / (steps * dt)
+        m, d = self.model, self.data
+        qadr, vadr = self._qadr, self._vadr
+        step = mujoco.mj_step
+        for k in range(steps):
+            d.qpos[qadr] = start + delta * (k / steps)
+            d.qvel[vadr] = velocity
+            step(m, d)
+        d.qpos[qadr] = end  # exactly the commanded poses (the integrator is off by ~1e-12)
+        self._steps += steps
+        self._drive = end
+        self._poses = target
+        mujoco.mj_kinematics(m, d)
+        self._check()
+
+    def diagnostics(self) -> dict[str, Any]:
+        p = self.params
+        out: dict[str, Any] = {
+            "model": "mujoco",
+            "mujoco_version": mujoco.__version__,
+            "segments": p.segments,
+            "timestep": self.timestep,
+            "steps": self._steps,
+            "time": self.time,
+            "on_table": self.on_table,
+            "max_plane_deviation_m": self._max_plane,
+            "max_strain": self._max_strain,
+            "strain_limit": self.max_strain_limit,
+            "max_end_gap_m": self._max_gap,
+            "max_end_angle_gap_rad": self._max_angle_gap,
+            "max_joint_bend_rad": self._max_bend,
+            "failure": self._failure,
+        }
+        if self.on_table:
+            out["friction"] = self.friction
+        out.update(p.describe())
+        return out
+
+    # -- health --------------------------------------------------------------------------------
+
+    def _fail(self, reason: str) -> None:
+        self._failure = reason
+        raise PlantFailure(reason)
+
+    def _check(self) -> None:
+        d = self.data
+        when = f"at t = {self.time:.3f} s (step {self._steps})"
+        for i in range(len(d.warning)):
+            w = d.warning[i]
+            if w.number > 0:
+                name = mujoco.mjtWarning(i).name
+                what = {
+                    "mjWARN_BADQACC": "non-finite or huge acceleration",
+                    "mjWARN_BADQVEL": "non-finite or huge velocity",
+                    "mjWARN_BADQPOS": "non-finite or huge position",
+                    "mjWARN_CONTACTFULL": "contact buffer full",
+                    "mjWARN_CNSTRFULL": "constraint buffer full",
+                    "mjWARN_INERTIA": "bad inertia",
+                    "mjWARN_BADCTRL": "bad control",
+                }.get(name, "warning")
+                self._fail(
+                    f"diverged: MuJoCo {name} ({what}, {w.number} times, last info {w.lastinfo}) "
+                    f"{when}"
+                )
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            self._fail(f"diverged: non-finite MuJoCo state {when}")
+        nodes = d.site_xpos[self._nodes]
+        plane = float(np.max(np.abs(nodes[:, 2] - self.z)))
+        self._max_plane = max(self._max_plane, plane)
+        gap_vec = d.site_xpos[self._tip] - d.site_xpos[self._hold]
+        gap = float(np.linalg.norm(gap_vec))
+        r_rel = d.site_xmat[self._tip].reshape(3, 3).T @ d.site_xmat[self._hold].reshape(3, 3)
+        angle = math.acos(min(1.0, max(-1.0, 0.5 * (float(np.trace(r_rel)) - 1.0))))
+        strain = gap / self.task.cable.segment_length
+        self._max_gap = max(self._max_gap, gap)
+        self._max_angle_gap = max(self._max_angle_gap, angle)
+        self._max_strain = max(self._max_strain, strain)
+        w = np.abs(d.qpos[self._ball_w])
+        bend = 2.0 * np.arccos(np.minimum(1.0, w))
+        j = int(np.argmax(bend))
+        self._max_bend = max(self._max_bend, float(bend[j]))
+        if not strain <= self.max_strain_limit:
+            ends = float(np.linalg.norm(self._drive[1, :2] - self._drive[0, :2]))
+            speed = np.linalg.norm(d.qvel[self._vadr[:, :2]], axis=1)
+            joint_speed = float(np.max(np.abs(d.qvel[self._ball_dofs])))
+            self._fail(
+                f"overstretched: strain {strain:.3g} (limit {self.max_strain_limit:g}): the "
+                f"cable's tip is {gap * 1e3:.2f} mm from gripper 2 (l_s = "
+                f"{self.task.cable.segment_length * 1e3:.1f} mm); the grippers are {ends:.4f} m "
+                f"apart for a {self.task.cable.length:.4f} m cable, moving at {speed[0]:.3f} and "
+                f"{speed[1]:.3f} m/s; sharpest joint bend {math.degrees(bend[j]):.0f} degrees, "
+                f"fastest joint {joint_speed:.3g} rad/s, {when}"
+            )
+        if bend[j] > _MAX_BEND:
+            self._fail(
+                f"overbent: ball joint {self.handles.joints[j]} bent by "
+                f"{math.degrees(bend[j]):.0f} degrees (limit {math.degrees(_MAX_BEND):.0f}): "
+                f"the shape is too sharp for {self.params.segments} segments {when}"
+            )
+
+    # -- rendering -----------------------------------------------------------------------------
+
+    def render(
+        self,
+        width: int = 640,
+        height: int = 480,
+        markers: dict[str, np.ndarray] | None = None,
+        *,
+        camera: str | int = "top",
+    ) -> np.ndarray:
+        """An RGB image (height, width, 3) uint8 of the scene from `camera` (default: top-down),
+        with `markers` (name -> (K, 2) points in the task plane) drawn as visual-only spheres
+        joined by capsules: "desired" green, "current"/"measured" cyan, others magenta, yellow,
+        violet. Needs an OpenGL context (headless: ``MUJOCO_GL=egl`` before importing mujoco)."""
+        key = (int(width), int(height))
+        renderer = self._renderers.get(key)
+        if renderer is None:
+            renderer = mujoco.Renderer(self.model, height=key[1], width=key[0], max_geom=2000)
+            self._renderers[key] = renderer
+        renderer.update_scene(self.data, camera=camera)
+        scene = renderer.scene
+        radius = max(0.006, self.task.cable.diameter)
+        others = iter(_OTHER_COLOURS * 10)
+        for layer, (name, pts) in enumerate((markers or {}).items()):
+            pts = np.asarray(pts, dtype=float)
+            rgba = np.array(MARKER_COLOURS.get(name) or next(others), dtype=np.float32)
+            z = self.z + 0.004 + 0.002 * layer
+            p3 = np.column_stack([pts[:, 0], pts[:, 1], np.full(len(pts), z)])
+            for i, p in enumerate(p3):
+                self._add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, [radius, 0, 0], p, rgba)
+                if i:
+                    g = self._add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, [0, 0, 0], p, rgba)
+                    if g is not None:
+                        mujoco.mjv_connector(
+                            g, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.4 * radius, p3[i - 1], p
+                        )
+        return renderer.render()
+
+    @staticmethod
+    def _add_geom(scene: Any, kind: int, size: Any, pos: np.ndarray, rgba: np.ndarray) -> Any:
+        if scene.ngeom >= scene.maxgeom:
+            return None
+        g = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(
+            g, kind, np.asarray(size, float), np.asarray(pos, float), np.eye(3).ravel(), rgba
+        )
+        g.category = mujoco.mjtCatBit.mjCAT_DECOR
+        scene.ngeom += 1
+        return g
+
+    def close(self) -> None:
+        """Free the off-screen renderers (if any)."""
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
