@@ -20,8 +20,7 @@ from mjcable.task import Task
 
 
 def _move(model: ElasticaModel, eq: Equilibrium, poses: np.ndarray) -> Equilibrium:
-    nxt = model.continue_to(eq, poses)
-    return model.stable_near(poses, nxt, eq.points)
+    return model.continue_to(eq, poses)
 
 
 def _descend(model, eq, desired, free, iterations=150):
@@ -74,7 +73,7 @@ def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
         model = ElasticaModel(task.cable.points, task.cable.segment_length)
     free = task.dof.ravel()
     g0 = poses_from_shape(task.initial)
-    eq0 = model.stable_near(g0, model.solve_from_points(g0, task.initial), task.initial)
+    eq0 = model.solve_from_points(g0, task.initial)
     goal = poses_from_shape(task.desired)
     goal[:, 2] = g0[:, 2] + (goal[:, 2] - g0[:, 2] + np.pi) % (2 * np.pi) - np.pi
     starts = [g0.copy()]

@@ -8,8 +8,9 @@ One run:
 3. Every control period dt: measure, ask the planner for the next poses, check they honour the
    setup's fixed coordinates and |dg| <= eta dt, and move the plant there over dt.
 4. A stage ends when the mean point error to its profile is below `stage_tol_mm` (the last
-   stage: `final_tol_mm`), or when the error has improved by less than `stall_fraction` in the
-   last `stall_window_s` (the planner has done what it can), or after `stage_timeout_s`.
+   stage: `final_tol_mm`), or when in the last `stall_window_s` the error has improved by less
+   than `stall_fraction` while no pose coordinate made real net progress (the planner has done
+   what it can), or after `stage_timeout_s`.
 5. Settle: hold the last poses for `settle_s`, then measure the final shape and the metrics.
 
 Every failure (a plant that diverges, an unreachable pose, a planner that breaks its bounds, a run
@@ -130,23 +131,29 @@ class RunResult:
 
 
 class _Stall:
-    """True once the tracked error has improved by less than a fraction over a time window."""
+    """True once, over the last `window` seconds, the tracked error has improved by less than
+    `fraction` *and* the poses have made little net progress (no coordinate moved by more than a
+    quarter of what its velocity bound allows): the planner has done what it can. A planner
+    still turning a gripper at full speed toward the goal is not stalled, even while the error
+    wobbles."""
 
-    def __init__(self, window: float, fraction: float):
+    def __init__(self, window: float, fraction: float, eta: np.ndarray):
         self.window, self.fraction = window, fraction
-        self.history: deque[tuple[float, float]] = deque()
+        self.reach = np.maximum(np.asarray(eta, float).reshape(2, 3) * window, 1e-12)
+        self.history: deque[tuple[float, float, np.ndarray]] = deque()
 
     def reset(self) -> None:
         self.history.clear()
 
-    def update(self, t: float, error: float) -> bool:
-        self.history.append((t, error))
+    def update(self, t: float, error: float, poses: np.ndarray) -> bool:
+        self.history.append((t, error, poses))
         if t - self.history[0][0] < self.window - 1e-9:
             return False
         while len(self.history) > 2 and t - self.history[1][0] >= self.window - 1e-9:
             self.history.popleft()
-        old = self.history[0][1]
-        return error > (1.0 - self.fraction) * old - 1e-7
+        _, old, old_poses = self.history[0]
+        progress = float(np.max(np.abs(poses - old_poses) / self.reach))
+        return error > (1.0 - self.fraction) * old - 1e-7 and progress < 0.25
 
 
 def run_task(
@@ -203,7 +210,7 @@ def run_task(
         if config.initial_settle_s > 0:
             shape = move(commanded, config.initial_settle_s, profiles[0])
         planner.reset(shape, commanded)
-        stall = _Stall(config.stall_window_s, config.stall_fraction)
+        stall = _Stall(config.stall_window_s, config.stall_fraction, np.asarray(config.eta))
         for k, profile in enumerate(profiles):
             last = k == len(profiles) - 1
             tol = (config.final_tol_mm if last else config.stage_tol_mm) * 1e-3
@@ -221,7 +228,7 @@ def run_task(
                 if error < tol:
                     how = "tolerance"
                     break
-                if stall.update(plant.time, error):
+                if stall.update(plant.time, error, commanded):
                     how = "stalled"
                     break
             stage_ends.append(

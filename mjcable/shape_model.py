@@ -18,9 +18,11 @@ constraint Jacobian loses rank), the end constraint is a very stiff spring, h = 
 with compliance = 1e-6 l_s^2 (N-1) / mean(k): stiffer than the paper's cable (whose stretch
 compliance is about 1.6e-4 in these units) and shape-only, like the rest of the model.
 
-:meth:`ElasticaModel.solve` follows one equilibrium branch by Newton's method from a warm start
-(continuation); :meth:`ElasticaModel.jacobian` gives the exact d(points)/d(poses) on that branch
-by the implicit function theorem, checked against finite differences in the tests.
+:meth:`ElasticaModel.solve` descends the potential from a warm start to the stable equilibrium a
+quasi-static cable settles to (Newton with a line search, stepping off saddles); continuing from
+the last equilibrium in small pose steps follows its branch, and snaps where the branch ends, as
+the cable would. :meth:`ElasticaModel.jacobian` gives the exact d(points)/d(poses) on a branch by
+the implicit function theorem, checked against finite differences in the tests.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ class Equilibrium:
     mu: np.ndarray  # (2,) multiplier of the end constraint
     poses: np.ndarray  # (2, 3) the poses it is an equilibrium for
     points: np.ndarray  # (N, 2)
-    stable: bool  # reduced Hessian positive definite
+    stable: bool  # Hessian of the potential positive definite (always, for what solve() returns)
 
 
 class ElasticaModel:
@@ -111,17 +113,81 @@ class ElasticaModel:
         kkt[m:, m:] = -self.compliance * np.eye(2)
         return np.concatenate([f_u, f_mu]), kkt
 
-    def _is_stable(self, theta: np.ndarray, mu: np.ndarray) -> bool:
-        free = self._free
-        s, c = np.sin(theta[free]), np.cos(theta[free])
-        hess = self._h_theta[np.ix_(free, free)] + np.diag(self.l_s * (-c * mu[0] - s * mu[1]))
-        cons = self.l_s * np.stack([-s, c])
-        # Hessian of E + |h|^2 / (2 compliance) in the free angles must be positive definite.
-        total = hess + cons.T @ cons / self.compliance
-        scale = np.abs(hess).max()
-        return bool(np.linalg.eigvalsh(total).min() > -1e-9 * scale)
-
     # ------------------------------------------------------------------------------------------
+    def _newton_kkt(self, poses, theta, mu, tol, max_iter, max_step):
+        """Newton's method on the KKT system (fast, local). Returns (theta, mu) or None."""
+        m = self._free.size
+        theta = theta.copy()
+        mu = mu.copy()
+        for _ in range(max_iter):
+            f, kkt = self._residual(theta, mu, poses)
+            if np.abs(f[:m]).max(initial=0.0) + np.abs(f[m:]).max() / self.l_s < tol:
+                return theta, mu
+            try:
+                step = np.linalg.solve(kkt, -f)
+            except np.linalg.LinAlgError:
+                return None
+            biggest = np.abs(step[:m]).max(initial=0.0)
+            if biggest > max_step:  # stay on the branch: limit the angle change
+                step *= max_step / biggest
+            theta[1:-1] += step[:m]
+            mu += step[m:]
+        return None
+
+    def _reduced_hessian(self, theta, mu, compliance):
+        ls, free = self.l_s, self._free
+        s, c = np.sin(theta[free]), np.cos(theta[free])
+        cons = ls * np.stack([-s, c])
+        hess = self._h_theta[np.ix_(free, free)] + cons.T @ cons / compliance
+        hess[np.diag_indices_from(hess)] += ls * (-c * mu[0] - s * mu[1])
+        return hess
+
+    def _descend(self, poses, theta, compliance, max_iter=200, max_step=0.3):
+        """Globalised descent of E + |h|^2 / (2 compliance): Newton with an Armijo line search,
+        stepping along negative curvature on saddles. Returns theta at a local minimum."""
+        ls, free = self.l_s, self._free
+        d_ends = poses[1, :2] - poses[0, :2]
+        theta = theta.copy()
+
+        def potential(th):
+            bend = self._d @ th - self.gamma0
+            h = ls * np.array([np.cos(th).sum(), np.sin(th).sum()]) - d_ends
+            return 0.5 * float(np.sum(self.k * bend * bend)) + 0.5 * float(h @ h) / compliance, h
+
+        phi, h = potential(theta)
+        for _ in range(max_iter):
+            mu = h / compliance
+            s, c = np.sin(theta[free]), np.cos(theta[free])
+            grad = (self._d.T @ (self.k * (self._d @ theta - self.gamma0)))[free]
+            grad = grad + ls * (-s * mu[0] + c * mu[1])
+            hess = self._reduced_hessian(theta, mu, compliance)
+            try:
+                w, v = np.linalg.eigh(hess)
+            except np.linalg.LinAlgError:
+                break
+            if w[0] > 0 and np.abs(grad).max() < 1e-10:
+                break
+            step = -v @ ((v.T @ grad) / np.maximum(np.abs(w), 1e-8 * np.abs(w).max()))
+            if w[0] < 0:  # a saddle or a maximum along v0: leave it
+                side = -np.sign(v[:, 0] @ grad) or 1.0
+                step += side * 0.5 * max_step * v[:, 0]
+            biggest = np.abs(step).max()
+            if biggest > max_step:
+                step *= max_step / biggest
+            slope = min(float(grad @ step), 0.0)
+            alpha = 1.0
+            for _ in range(40):
+                trial = theta.copy()
+                trial[1:-1] += alpha * step
+                t_phi, t_h = potential(trial)
+                if t_phi <= phi + 1e-4 * alpha * slope:
+                    break
+                alpha *= 0.5
+            else:
+                break
+            theta, phi, h = trial, t_phi, t_h
+        return theta
+
     def solve(
         self,
         poses: np.ndarray,
@@ -132,39 +198,42 @@ class ElasticaModel:
         max_iter: int = 60,
         max_step: float = 0.25,
     ) -> Equilibrium:
-        """Newton's method on the KKT system from the warm start `theta0` (N-1 angles, whose
-        first and last are replaced by the poses' phi). Raises :class:`EquilibriumNotFound`."""
+        """The stable equilibrium at `poses` that the cable settles to from the warm start
+        `theta0` (N-1 angles; the first and last are replaced by the poses' phi).
+
+        Newton's method on the KKT system first (fast and exact where the warm start is on a
+        stable branch). If that fails or lands on an unstable equilibrium (a straight cable pushed
+        together), a globalised descent of a softened potential (compliance x 1e4) finds the
+        minimum the shape falls into, and Newton polishes it. Raises EquilibriumNotFound."""
         poses = np.asarray(poses, float)
         theta = self._full_theta(np.asarray(theta0, float)[1:-1], poses)
-        mu = np.zeros(2) if mu0 is None else np.asarray(mu0, float).copy()
-        m = self._free.size
-        scale = max(self.l_s, 1e-12)
-        for _ in range(max_iter):
-            f, kkt = self._residual(theta, mu, poses)
-            norm = np.abs(f[:m]).max(initial=0.0) + np.abs(f[m:]).max() / scale
-            if norm < tol:
-                return Equilibrium(
-                    theta,
-                    mu,
-                    poses.copy(),
-                    self.points(theta, poses[0, :2]),
-                    self._is_stable(theta, mu),
-                )
-            try:
-                step = np.linalg.solve(kkt, -f)
-            except np.linalg.LinAlgError:
-                raise EquilibriumNotFound("singular KKT system (cable fully taut?)") from None
-            biggest = np.abs(step[:m]).max(initial=0.0)
-            if biggest > max_step:  # keep Newton on its branch: limit the angle change
-                step *= max_step / biggest
-            theta[1:-1] += step[:m]
-            mu += step[m:]
-        raise EquilibriumNotFound(
-            f"no equilibrium after {max_iter} Newton steps (residual {norm:.2e})"
+        if not (np.all(np.isfinite(poses)) and np.all(np.isfinite(theta))):
+            raise EquilibriumNotFound("non-finite poses or warm start")
+        mu = np.zeros(2) if mu0 is None else np.asarray(mu0, float)
+        found = self._newton_kkt(poses, theta, mu, tol, max_iter, max_step)
+        if found is None or not self._stable(*found):
+            soft = self._descend(poses, theta, 1e4 * self.compliance)
+            found = self._newton_kkt(poses, soft, np.zeros(2), tol, max_iter, max_step)
+            if found is None or not self._stable(*found):
+                firm = self._descend(poses, soft, self.compliance)
+                found = self._newton_kkt(poses, firm, np.zeros(2), tol, max_iter, max_step)
+            if found is None:
+                raise EquilibriumNotFound("no equilibrium found (Newton and descent failed)")
+        theta, mu = found
+        return Equilibrium(
+            theta, mu, poses.copy(), self.points(theta, poses[0, :2]), self._stable(theta, mu)
         )
 
+    def _stable(self, theta: np.ndarray, mu: np.ndarray) -> bool:
+        hess = self._reduced_hessian(theta, mu, self.compliance)
+        try:
+            np.linalg.cholesky(hess)
+        except np.linalg.LinAlgError:
+            return False
+        return True
+
     def solve_from_points(self, poses: np.ndarray, points: np.ndarray) -> Equilibrium:
-        """Continue from a measured shape: warm start at its segment angles."""
+        """Continue from a measured shape: the equilibrium it settles to at `poses`."""
         theta0 = segment_angles(points)
         # Put the clamp angles on the same 2*pi sheet as the measured chord angles.
         poses = np.array(poses, float)
@@ -172,26 +241,31 @@ class ElasticaModel:
         poses[1, 2] = theta0[-1] + _wrap(poses[1, 2] - theta0[-1])
         return self.solve(poses, theta0)
 
-    def continue_to(
-        self, eq: Equilibrium, poses: np.ndarray, max_substeps: int = 64
-    ) -> Equilibrium:
-        """Follow the branch of `eq` to new poses, splitting the pose change if Newton fails."""
+    def continue_to(self, eq: Equilibrium, poses: np.ndarray) -> Equilibrium:
+        """Follow the branch of `eq` to new poses, in substeps small enough (0.1 l_s, 0.1 rad)
+        that each one starts in the basin of the branch. Where the branch ends (a fold) the
+        cable snaps, as a quasi-static cable would, to the minimum it falls into."""
         poses = np.asarray(poses, float)
-        start = eq
-        fraction, step = 0.0, 1.0
-        for _ in range(max_substeps):
-            goal = min(1.0, fraction + step)
-            target = eq.poses + (poses - eq.poses) * goal
-            try:
-                nxt = self.solve(target, start.theta, start.mu)
-            except EquilibriumNotFound:
-                step *= 0.5
-                continue
-            start, fraction = nxt, goal
-            if fraction >= 1.0:
-                return start
-            step = min(2.0 * step, 1.0 - fraction)
-        raise EquilibriumNotFound("branch continuation failed (a fold, or out of reach)")
+        start = eq.poses.copy()
+        change = poses - start
+        substeps = int(
+            np.ceil(
+                max(
+                    np.abs(change[:, :2]).max() / (0.1 * self.l_s),
+                    np.abs(change[:, 2]).max() / 0.1,
+                    1.0,
+                )
+            )
+        )
+        for k in range(1, substeps + 1):
+            eq = self.solve(start + change * (k / substeps) if k < substeps else poses, eq.theta)
+        return eq
+
+    def softest_mode(self, eq: Equilibrium) -> float:
+        """Smallest eigenvalue of the potential's Hessian in the free angles (unit-free, for
+        unit joint stiffness): how far the equilibrium is from a fold, where it goes to 0."""
+        hess = self._reduced_hessian(eq.theta, eq.mu, self.compliance)
+        return float(np.linalg.eigvalsh(hess)[0])
 
     def stretch(self, eq: Equilibrium) -> float:
         """How far the end constraint is pulled beyond the cable's length, m (> 0: taut and
@@ -199,28 +273,6 @@ class ElasticaModel:
         d = eq.poses[1, :2] - eq.poses[0, :2]
         u = d / max(float(np.linalg.norm(d)), 1e-12)
         return float(-self.compliance * eq.mu @ u)
-
-    def stable_near(
-        self, poses: np.ndarray, guess: Equilibrium, reference: np.ndarray
-    ) -> Equilibrium:
-        """A stable equilibrium at `poses` near `guess`: where the guess's branch is unstable
-        (a straight cable pushed together), try the buckled branches on either side and keep the
-        one closest to `reference` points. Raises EquilibriumNotFound if there is none."""
-        if guess.stable:
-            return guess
-        arc = np.linspace(0.0, 1.0, self.n - 1)
-        found = []
-        for k in (1, 2):
-            for a in (0.05, -0.05):
-                try:
-                    eq = self.solve(poses, guess.theta + a * np.sin(k * np.pi * arc))
-                except EquilibriumNotFound:
-                    continue
-                if eq.stable:
-                    found.append(eq)
-        if not found:
-            raise EquilibriumNotFound("no stable equilibrium near these poses")
-        return min(found, key=lambda e: float(np.abs(e.points - reference).max()))
 
     def jacobian(self, eq: Equilibrium, with_stretch: bool = False):
         """Exact d(points)/d(poses) at an equilibrium: (2N, 6), points flattened row-major

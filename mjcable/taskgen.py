@@ -23,8 +23,14 @@ from pathlib import Path
 import numpy as np
 
 from mjcable.geometry import resample_by_arclength, segment_angles, unit
-from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
+from mjcable.shape_model import ElasticaModel
 from mjcable.task import Cable, Task, task_from_dict, task_to_toml
+
+#: Desired shapes must be well inside their branch: near a fold (a snap-through) the softest
+#: mode of the cable goes to zero, mm of pose error become cm of shape error and a dynamic cable
+#: rings for seconds (seen with a softest mode of 0.05 on three early cases). Unit-free: the
+#: smallest eigenvalue of the energy Hessian in the free angles with unit joint stiffness.
+MIN_SOFTEST_MODE = 0.15
 
 CABLE_70 = Cable(0.70, 10, 0.004, 100e6, 25.0, 0.02)
 CABLE_50 = Cable(0.50, 10, 0.004, 100e6, 25.0, 0.02)
@@ -62,7 +68,7 @@ FIG5 = [
         4,
         "second half (near g2) concave down initially, concave up in the desired shape",
         ((0, 0, 0.25), (0.60, 0.02, -0.70)),
-        ((0, 0, -0.25), (0.60, 0.02, 0.70)),
+        ((0, 0, -0.25), (0.62, 0.02, 0.50)),
     ),
     Case(
         5,
@@ -82,7 +88,7 @@ FIG5 = [
 FIG9 = [
     Case(
         1,
-        "straight cable moved up and bent into a shallow arc",
+        "a straight cable moved up and bent into an arc",
         ((0.0, -0.25, 0.0), (0.50, -0.25, 0.0)),
         ((0.05, 0.10, 0.30), (0.50, 0.10, -0.30)),
     ),
@@ -90,13 +96,13 @@ FIG9 = [
         2,
         "an arc moved across and turned into an S shape",
         ((0.0, -0.20, 0.40), (0.46, -0.20, -0.40)),
-        ((0.10, 0.15, -0.40), (0.55, 0.20, -0.40)),
+        ((0.10, 0.15, -0.45), (0.57, 0.22, -0.20)),
     ),
     Case(
         3,
-        "a strong inflection: the cable moved and bent into a sharp S",
-        ((0.0, -0.20, 0.0), (0.50, -0.20, 0.0)),
-        ((0.05, 0.10, 0.90), (0.42, 0.12, 0.90)),
+        "a strong inflection: an arc moved up and bent into a sharp S",
+        ((0.0, -0.22, 0.30), (0.48, -0.22, -0.30)),
+        ((0.05, 0.05, 0.70), (0.40, 0.20, 0.70)),
     ),
     Case(
         4,
@@ -112,9 +118,9 @@ FIG9 = [
     ),
     Case(
         6,
-        "a straight cable rotated by 45 degrees and bent",
-        ((0.0, -0.20, 0.0), (0.50, -0.20, 0.0)),
-        ((0.10, -0.10, 0.80), (0.40, 0.25, 0.60)),
+        "a slightly bent cable rotated by about 45 degrees and bent the other way",
+        ((0.0, -0.22, 0.25), (0.48, -0.22, -0.25)),
+        ((0.05, -0.15, 0.70), (0.38, 0.20, 0.90)),
     ),
 ]
 
@@ -135,31 +141,15 @@ def _shapes(cable: Cable, case: Case) -> tuple[np.ndarray, np.ndarray]:
     start = np.array(case.initial, float)
     goal = np.array(case.goal, float)
     eq = model.solve(start, _hermite_guess(cable, start))
-    if not eq.stable:
-        raise RuntimeError(f"TC{case.tc}: the initial equilibrium is unstable")
     initial = eq.points
-    arc = np.linspace(0.0, 1.0, cable.points - 1)
-    bumps = [a * np.sin(k * np.pi * arc) for k in (1, 2) for a in (0.05, -0.05)]
     for fraction in np.linspace(0.0, 1.0, 41)[1:]:
-        poses = start + (goal - start) * fraction
-        try:
-            nxt = model.continue_to(eq, poses)
-        except EquilibriumNotFound:
-            nxt = None
-        if (
-            nxt is None or not nxt.stable
-        ):  # leaving a straight cable: a bifurcation, take the nearest stable branch
-            tries = []
-            for b in bumps:
-                try:
-                    tries.append(model.solve(poses, eq.theta + b))
-                except EquilibriumNotFound:
-                    pass
-            tries = [t for t in tries if t.stable]
-            if not tries:
-                raise RuntimeError(f"TC{case.tc}: no stable equilibrium on the way to the goal")
-            nxt = min(tries, key=lambda t: np.abs(t.points - eq.points).max())
-        eq = nxt
+        eq = model.continue_to(eq, start + (goal - start) * fraction)
+    softest = model.softest_mode(eq)
+    if softest < MIN_SOFTEST_MODE:
+        raise RuntimeError(
+            f"TC{case.tc}: the desired shape is close to a fold (softest mode "
+            f"{softest:.3f} < {MIN_SOFTEST_MODE}); pick other goal poses"
+        )
     return initial, eq.points
 
 

@@ -33,8 +33,7 @@ class QuasiStaticPlant:
 
     def move(self, target, duration):
         try:
-            eq = self.model.continue_to(self.eq, target)
-            self.eq = self.model.stable_near(target, eq, self.eq.points)
+            self.eq = self.model.continue_to(self.eq, target)
         except EquilibriumNotFound as exc:
             raise PlantFailure(f"quasi-static plant: {exc}") from None
         self.g = np.array(target, float)

@@ -73,13 +73,16 @@ def test_buckled_clamped_cable_is_symmetric_and_stable():
     assert np.allclose(eq.points, mirrored, atol=1e-6)  # the stiff end spring: ~0.5 um
 
 
-def test_straight_pushed_cable_is_unstable_and_stable_near_finds_the_buckled_one():
+def test_a_straight_cable_pushed_together_buckles():
+    """From a straight warm start Newton alone would stay on the unstable straight branch; the
+    solver must step off the saddle and return the stable buckled shape."""
     model = ElasticaModel(N, LS)
     poses = np.array([[0.0, 0.0, 0.0], [0.69, 0.0, 0.0]])
-    straight = model.solve(poses, np.zeros(N - 1))
-    assert not straight.stable
-    buckled = model.stable_near(poses, straight, straight.points)
-    assert buckled.stable and np.abs(buckled.points[:, 1]).max() > 0.01
+    buckled = model.solve(poses, np.zeros(N - 1))
+    assert buckled.stable and model.softest_mode(buckled) > 0
+    assert np.abs(buckled.points[:, 1]).max() > 0.01
+    f, _ = model._residual(buckled.theta, buckled.mu, poses)
+    assert np.abs(f).max() < 1e-9
 
 
 def test_continuation_follows_a_branch_and_out_of_reach_shows_as_stretch():
@@ -96,7 +99,7 @@ def test_continuation_follows_a_branch_and_out_of_reach_shows_as_stretch():
 def test_newton_failure_is_reported():
     model, eq = _bent()
     with pytest.raises(EquilibriumNotFound):
-        model.solve(eq.poses, eq.theta + 3.0, max_iter=2)
+        model.solve(np.full((2, 3), np.nan), eq.theta)
 
 
 def test_taut_cable_pulled_reports_stretch():

@@ -76,13 +76,21 @@ def make_planner(name: str, context: PlannerContext, **options: Any) -> Planner:
 
 
 def bounded_step(context: PlannerContext, jac: np.ndarray, residual: np.ndarray, reg: float):
-    """Shared per-step problem: min ||residual + J dg||^2 + reg ||dg||^2 over the free pose
-    coordinates, |dg| <= eta * dt. `jac` is (rows, 6). Returns dg as (2, 3)."""
+    """Shared per-step problem over the free pose coordinates, |dg| <= eta * dt:
+
+        min ||residual + J dg||^2 + reg * mean(diag(Js^T Js)) ||x||^2,   x = dg / (eta dt),
+
+    i.e. a Levenberg-Marquardt damping `reg`, relative to the Jacobian Js in units of one
+    step's bound, so metres and radians are weighed alike. `jac` is (rows, 6). Returns dg as
+    (2, 3)."""
     from mjcable.planners.boxls import box_lsq
 
     bound = context.step_bound.ravel()
     free = bound > 0
     dg = np.zeros(6)
     if free.any():
-        dg[free] = box_lsq(jac[:, free], -residual, -bound[free], bound[free], reg)
+        scaled = jac[:, free] * bound[free]
+        damping = reg * float(np.mean(np.sum(scaled * scaled, axis=0)))
+        ones = np.ones(int(free.sum()))
+        dg[free] = bound[free] * box_lsq(scaled, -residual, -ones, ones, damping)
     return dg.reshape(2, 3)

@@ -14,6 +14,9 @@ the measured shape closest to the current profile:
 - The prediction is anchored on the *measured* shape (closed loop), so a plant that differs
   from the model (stiffness, natural curvature, scatter, a MuJoCo chain) only perturbs J, not
   the fixed point: the step is zero only where the measured shape can no longer be improved.
+- Only a fraction `gain` (0.05) of the error is corrected per control period (a time constant
+  of dt / gain = 0.2 s): far from the profile the velocity bound limits the step anyway; close
+  to it the small gain keeps the loop from ringing with the cable's own dynamics.
 - The length term of eq. 5 becomes a constraint: the model is inextensible, so the only way to
   stretch the cable is to pull a taut one, and the step is limited so that the predicted pull
   stays below `max_stretch` (1e-5 L by default), linearised like the rest.
@@ -23,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 
@@ -33,14 +37,20 @@ class EquilibriumPlanner:
         context: PlannerContext,
         *,
         resync_mm: float = 10.0,
-        reg: float = 1e-9,
+        reg: float = 1e-3,
         max_stretch: float | None = None,
+        gain: float = 0.01,
+        every_step: bool = True,
     ):
         self.context = context
         self.model = ElasticaModel(context.n, context.l_s)
         length = context.l_s * (context.n - 1)
         self.max_stretch = 1e-5 * length if max_stretch is None else max_stretch
         self.resync = resync_mm * 1e-3
+        if not 0.0 < gain <= 1.0:
+            raise ConfigError(f"planner gain: expected 0 < gain <= 1, got {gain}")
+        self.gain = gain
+        self.every_step = every_step
         self.reg = reg
         self.eq: Equilibrium | None = None
         self.resyncs = 0
@@ -50,27 +60,41 @@ class EquilibriumPlanner:
         self.resyncs = 0
 
     def _track(self, measured: np.ndarray, poses: np.ndarray) -> Equilibrium:
-        eq = self.eq
-        try:
-            if eq is None or np.abs(eq.poses - poses).max() > 0.0:
-                eq = self.model.continue_to(eq, poses) if eq is not None else None
-        except EquilibriumNotFound:
+        """The model's equilibrium at the commanded poses, on the measured cable's branch."""
+        eq = None
+        if self.every_step:
+            try:
+                eq = self.model.solve_from_points(poses, measured)
+                if np.abs(eq.points - measured).max() <= self.resync:
+                    self.eq = eq
+                    return eq
+            except EquilibriumNotFound:
+                pass
             eq = None
+        if self.eq is not None:
+            try:
+                eq = self.model.continue_to(self.eq, poses)
+            except EquilibriumNotFound:
+                eq = None
         if eq is None or np.abs(eq.points - measured).max() > self.resync:
+            # Lost the branch (or the cable snapped): restart from the measured shape.
             try:
                 eq = self.model.solve_from_points(poses, measured)
                 self.resyncs += 1
             except EquilibriumNotFound:
-                if eq is None:
+                if eq is None and self.eq is None:
                     raise
-        eq = self.model.stable_near(poses, eq, measured)
+                eq = eq or self.eq  # keep the last good state; the loop is closed on measurement
         self.eq = eq
         return eq
 
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         eq = self._track(measured, poses)
         jac, dstretch = self.model.jacobian(eq, with_stretch=True)
-        residual = (measured - profile).ravel()
+        # Aim for a fraction `gain` of the remaining error each control period: the cable needs
+        # a few tenths of a second to settle after a move, and correcting the whole error every
+        # 10 ms against a shape that is still moving makes the loop ring (seen on mass-spring).
+        residual = self.gain * (measured - profile).ravel()
         dg = bounded_step(self.context, jac, residual, self.reg)
         stretch = self.model.stretch(eq)
         if stretch + dstretch @ dg.ravel() > self.max_stretch:
