@@ -57,6 +57,11 @@ End treatment (where the gripper's clamp sits):
 * ``"corrected"``: the first and last capsules are half length, l/2 with l = L/(M-1); joints at
   s = l/2, 3l/2, .. L-l/2, so the joint cells tile [0, L] exactly (midpoint rule) and the clamped
   shape converges at second order.
+* ``"grasp"``: each gripper holds ``grasp_length`` of cable rigidly (the planner's eqs. 6-7
+  hold c1 and c2, i.e. l_s: the MuJoCo plants set grasp_length = l_s), and the free length
+  L - 2 grasp is split into M - 2 equal capsules. The joints at the grippers' edges see only
+  half a cell of free cable and get 2 EI / l_j, as in "corrected"; so the free part converges
+  at second order to a continuum rod clamped at c2 and c_{N-1}, which is what eqs. 6-7 describe.
 
 Damping, armature, timestep. Joint damping defaults to Kelvin-Voigt b_j = k_j * tau with
 tau = sqrt(2) / omega_1 (omega_1: first clamped-clamped bending mode), the fastest uniform
@@ -83,7 +88,7 @@ import numpy as np
 from mjcable.geometry import resample_by_arclength, wrap_angle
 
 BENDING_LAWS = ("continuum", "paper")
-END_TREATMENTS = ("paper", "corrected")
+END_TREATMENTS = ("paper", "corrected", "grasp")
 
 #: Frequency of the first clamped-clamped bending mode: omega_1 = BETA1**2 sqrt(EI/(rho L^4)).
 _BETA1 = 4.730040744862704
@@ -101,7 +106,10 @@ class ChainParams:
     linear_density: float  # rho, kg/m
     segments: int = 20  # M capsules, M - 1 ball joints
     bending_law: str = "continuum"  # "continuum": k = EI/l_j ; "paper": k = 3 EI/l_j
-    end_treatment: str = "paper"  # "paper" | "corrected", see the module docstring
+    end_treatment: str = "paper"  # "paper" | "corrected" | "grasp", see the module docstring
+    #: With end_treatment "grasp": the length of cable each gripper holds rigidly, m (the
+    #: planner's eqs. 6-7 hold l_s = L/(N-1): c1 and c2 both in the gripper). None: L/9.
+    grasp_length: float | None = None
     #: Joint damping b (N m s / rad), the same for every joint. None: Kelvin-Voigt damping
     #: b_j = k_j * tau with the retardation time tau = sqrt(2) / omega_1, omega_1 the first
     #: clamped-clamped bending mode (:attr:`first_mode_frequency`); that damps the first mode at
@@ -152,6 +160,13 @@ class ChainParams:
                 f"ChainParams.end_treatment: expected one of {', '.join(END_TREATMENTS)}, "
                 f"got {self.end_treatment!r}"
             )
+        if self.end_treatment == "grasp":
+            g = self.grasp
+            if not (0 < g < 0.5 * self.length) or self.segments < 4:
+                raise ValueError(
+                    "ChainParams.grasp_length: expected 0 < grasp_length < L/2 and segments >= 4,"
+                    f" got {g!r} with {self.segments} segments"
+                )
         for name in ("damping", "armature"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0):
@@ -211,10 +226,18 @@ class ChainParams:
         return self.segments - 1
 
     @property
+    def grasp(self) -> float:
+        """Rigidly held length at each end with end_treatment "grasp", m."""
+        return self.length / 9.0 if self.grasp_length is None else float(self.grasp_length)
+
+    @property
     def joint_spacing(self) -> float:
-        """l_j, distance between adjacent joints: L/M ("paper") or L/(M-1) ("corrected")."""
+        """l_j, distance between adjacent joints: L/M ("paper"), L/(M-1) ("corrected") or
+        (L - 2 grasp)/(M - 2) ("grasp")."""
         if self.end_treatment == "paper":
             return self.length / self.segments
+        if self.end_treatment == "grasp":
+            return (self.length - 2.0 * self.grasp) / (self.segments - 2)
         return self.length / (self.segments - 1)
 
     @property
@@ -224,6 +247,8 @@ class ChainParams:
         lengths = np.full(m, l_j)
         if self.end_treatment == "corrected":
             lengths[0] = lengths[-1] = 0.5 * l_j
+        elif self.end_treatment == "grasp":
+            lengths[0] = lengths[-1] = self.grasp
         return lengths
 
     @property
@@ -237,6 +262,10 @@ class ChainParams:
         joint factors."""
         law = 1.0 if self.bending_law == "continuum" else 3.0
         k = np.full(self.joints, law * self.bending_rigidity / self.joint_spacing)
+        if self.end_treatment == "grasp":
+            # The joints at the grippers' edges bend only the half cell on the free side.
+            k[0] *= 2.0
+            k[-1] *= 2.0
         if self.joint_factors is not None:
             k = k * np.asarray(self.joint_factors, dtype=float)
         return k
@@ -623,3 +652,23 @@ def end_gap(
     r_rel = data.site_xmat[tip].reshape(3, 3).T @ data.site_xmat[hold].reshape(3, 3)
     cos = np.clip(0.5 * (np.trace(r_rel) - 1.0), -1.0, 1.0)
     return dist, float(math.acos(cos))
+
+
+#: Amplitude (rad per joint) of :func:`imperfection`.
+IMPERFECTION = 1e-5
+
+
+def imperfection(params: ChainParams, angles: np.ndarray) -> np.ndarray:
+    """`angles` plus, where the chain is exactly straight (all angles below 1e-9 rad), tiny
+    joint angles in the shape of the first clamped-clamped buckling mode's
+    curvature, cos(2 pi s / L), amplitude :data:`IMPERFECTION` (about a micrometre of shape).
+
+    A perfectly straight simulated cable that is pushed together never buckles: nothing breaks
+    its symmetry, and the compression goes into the end weld instead (seen: 4 mm of weld gap on
+    a straight task). A real cable is never perfectly straight; this stands for that, and makes
+    it buckle the same way every run (toward +y when the cable runs along +x)."""
+    angles = np.asarray(angles, dtype=float)
+    if np.abs(angles).max(initial=0.0) >= 1e-9:
+        return angles
+    s = np.cumsum(params.segment_lengths)[:-1]
+    return angles + IMPERFECTION * np.cos(2.0 * np.pi * s / params.length)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 #: Axis-aligned box in the task plane, metres: (x_min, x_max, y_min, y_max).
-BOX = (-0.30, 1.00, -0.45, 0.45)
+BOX = (-0.05, 0.75, -0.35, 0.35)
 
 
 def first_point_outside(points: np.ndarray) -> int | None:

@@ -501,7 +501,7 @@ def test_plant_is_deterministic_and_applies_mismatch():
 
 def test_plant_moves_the_short_way_round():
     c = chain(np.full(N - 1, np.pi * 0.999))  # pointing left, phi near pi
-    c += np.array([0.9, 0.0]) - c[0]
+    c += np.array([0.72, 0.0]) - c[0]
     plant = MassSpringPlant(make_task(initial=c, desired=c))
     target = plant.poses()
     target[:, 2] -= 2 * np.pi  # the same directions, written differently

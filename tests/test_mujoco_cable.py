@@ -448,3 +448,40 @@ def test_render_draws_markers():
         if "AssertionError" not in proc.stderr:
             pytest.skip(f"no off-screen OpenGL here: {proc.stderr.strip().splitlines()[-1]}")
     assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
+
+
+def test_grasp_end_treatment_holds_l_s_in_each_gripper():
+    from mjcable.mjchain import ChainParams
+
+    p = ChainParams(
+        0.7, 0.004, 100e6, 0.02, segments=20, end_treatment="grasp", grasp_length=0.7 / 9
+    )
+    lengths = p.segment_lengths
+    assert lengths.sum() == pytest.approx(0.7)
+    assert lengths[0] == lengths[-1] == pytest.approx(0.7 / 9)
+    k = p.joint_stiffness
+    assert k[0] == pytest.approx(2 * k[1]) and k[-1] == pytest.approx(2 * k[1])
+    with pytest.raises(ValueError, match="grasp_length"):
+        ChainParams(0.7, 0.004, 100e6, 0.02, end_treatment="grasp", grasp_length=0.4)
+
+
+def test_planar_chain_stays_in_plane_where_ball_joints_buckle_out_of_it():
+    """A straight floating cable pushed together by 0.1 m: with ball joints it buckles out of
+    its plane (0.16 m measured); the default hinges keep it there and it buckles in-plane."""
+    from conftest import TASKS
+
+    from mjcable.geometry import poses_from_shape
+    from mjcable.plants.mujoco_cable import MujocoCablePlant
+    from mjcable.task import load_task
+
+    task = load_task(TASKS / "bideform-tc3.toml")
+    deviation = {}
+    for planar in (True, False):
+        plant = MujocoCablePlant(task, planar=planar)
+        poses = poses_from_shape(task.initial)
+        target = poses + [[0, 0, 0], [-0.1, 0, 0]]
+        for k in range(1, 201):
+            plant.move(poses + (target - poses) * k / 200, 0.01)
+        deviation[planar] = plant.diagnostics()["max_plane_deviation_m"]
+    assert deviation[True] < 1e-6
+    assert deviation[False] > 0.01

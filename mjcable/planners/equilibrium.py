@@ -40,7 +40,7 @@ class EquilibriumPlanner:
         reg: float = 1e-3,
         max_stretch: float | None = None,
         gain: float = 0.01,
-        every_step: bool = True,
+        every_step: bool = False,
     ):
         self.context = context
         self.model = ElasticaModel(context.n, context.l_s)

@@ -18,9 +18,12 @@ Choices made here
 - ``move(target, duration)`` runs ``max(1, round(duration / timestep))`` steps, so ``time``
   counts whole steps. Angles are interpolated the short way round (their difference wrapped to
   (-pi, pi]); afterwards :meth:`poses` returns ``target`` itself.
-- Plane. By default the capsules have gravity compensation (``gravcomp = 1``) and no contacts:
-  the cable floats in its plane, and since every load is in-plane the plane is kept by symmetry,
-  not by any out-of-plane stiffness beyond the ball joints' isotropic springs; the largest
+- Plane. By default (``planar=True``) the chain's ball joints become hinges about the plane
+  normal, so the cable cannot leave its plane, as in the paper's planar model. With ball joints
+  (``planar=False``) a floating cable pushed together buckles out of the plane as readily as in
+  it (measured: 0.11 m on bideform-tc5 under the planner, 0.16 m pushing a straight cable
+  together by 0.1 m); only ``on_table=True`` (gravity and a table) then keeps it flat. The
+  capsules have gravity compensation (``gravcomp = 1``) and no contacts; the largest
   out-of-plane node deviation is measured after every move. With ``on_table=True`` the cable
   feels gravity and rests on the table (capsule-table contacts only, sliding friction
   ``friction``, elliptic cones), for hysteresis studies.
@@ -97,6 +100,7 @@ class MujocoCablePlant:
         max_strain: float = 0.05,
         damping: float | None = None,
         armature: float | None = None,
+        planar: bool = True,
     ):
         if isinstance(segments, bool) or not isinstance(segments, int) or segments < 3:
             raise ConfigError(f"segments: expected an integer >= 3, got {segments!r}")
@@ -112,6 +116,9 @@ class MujocoCablePlant:
             )
         if not isinstance(on_table, bool):
             raise ConfigError(f"on_table: expected true or false, got {on_table!r}")
+        if not isinstance(planar, bool):
+            raise ConfigError(f"planar: expected true or false, got {planar!r}")
+        self.planar = planar
         self.timestep = _number("timestep", timestep)
         self.max_strain_limit = _number("max_strain", max_strain)
         self.friction = _number("friction", friction, strict=False)
@@ -127,6 +134,7 @@ class MujocoCablePlant:
             segments=segments,
             bending_law=bending_law,
             end_treatment=end_treatment,
+            grasp_length=cable.segment_length,
             damping=damping,
             armature=armature,
             gravcomp=0.0 if on_table else 1.0,
@@ -145,6 +153,11 @@ class MujocoCablePlant:
             )
         except ValueError as exc:
             raise PlantFailure(f"cannot lay the chain along the initial shape: {exc}") from None
+        if planar:  # hinges about the plane normal (body z): the chain cannot leave the plane
+            for name in self.handles.joints:
+                joint = spec.joint(name)
+                joint.type = mujoco.mjtJoint.mjJNT_HINGE
+                joint.axis = [0.0, 0.0, 1.0]
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m, d = self.model, self.data
@@ -155,14 +168,19 @@ class MujocoCablePlant:
             [[m.joint(f"grip{e}_{c}").dofadr[0] for c in ("x", "y", "phi")] for e in (1, 2)]
         )
         self._ball_w = np.array([m.joint(j).qposadr[0] for j in self.handles.joints])
+        dofs = 1 if planar else 3
         self._ball_dofs = np.concatenate(
-            [m.joint(j).dofadr[0] + np.arange(3) for j in self.handles.joints]
+            [m.joint(j).dofadr[0] + np.arange(dofs) for j in self.handles.joints]
         )
         self._nodes = mjchain.node_site_ids(m, self.handles)
         self._tip = m.site(self.handles.tip_site).id
         self._hold = m.site(self.handles.hold_site).id
         d.qpos[self._qadr] = self._drive
-        mjchain.set_shape(m, d, self.handles)
+        if planar:
+            angles = np.asarray(self.handles.initial_angles) - self.params.rest_angle_array
+            d.qpos[self._ball_w] = mjchain.imperfection(self.params, angles)
+        else:
+            mjchain.set_shape(m, d, self.handles)
         mujoco.mj_forward(m, d)
 
         self._steps = 0
@@ -348,8 +366,10 @@ class MujocoCablePlant:
         self._max_gap = max(self._max_gap, gap)
         self._max_angle_gap = max(self._max_angle_gap, angle)
         self._max_strain = max(self._max_strain, strain)
-        w = np.abs(d.qpos[self._ball_w])
-        bend = 2.0 * np.arccos(np.minimum(1.0, w))
+        if self.planar:
+            bend = np.abs(d.qpos[self._ball_w])
+        else:
+            bend = 2.0 * np.arccos(np.minimum(1.0, np.abs(d.qpos[self._ball_w])))
         j = int(np.argmax(bend))
         self._max_bend = max(self._max_bend, float(bend[j]))
         if not strain <= self.max_strain_limit:
