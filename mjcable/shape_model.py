@@ -76,6 +76,13 @@ class ElasticaModel:
         # Cumulative-sum operator: c_k - c_1 = l_s * sum_{i<k} e(theta_i), k = 0..N-1.
         self._lower = np.tril(np.ones((n, n - 1)), -1)
         self.compliance = 1e-6 * self.l_s**2 * (n - 1) / float(np.mean(self.k))
+        self._m = n - 3
+        self._diag_m = np.arange(self._m)
+        self._h_ff = self._h_theta[1:-1, 1:-1].copy()
+        template = np.zeros((self._m + 2, self._m + 2))
+        template[: self._m, : self._m] = self._h_ff
+        template[self._m :, self._m :] = -self.compliance * np.eye(2)
+        self._kkt_template = template
 
     # ------------------------------------------------------------------------------------------
     def points(self, theta: np.ndarray, p1: np.ndarray) -> np.ndarray:
@@ -95,23 +102,23 @@ class ElasticaModel:
         return theta
 
     def _residual(self, theta: np.ndarray, mu: np.ndarray, poses: np.ndarray):
-        """KKT residual F = (dE/du + C^T mu, h) and its Jacobian K in (u, mu)."""
-        ls = self.l_s
-        free = self._free
+        """KKT residual F = (dE/du + C^T mu, h) and its Jacobian K in (u, mu).
+
+        The hot path of the planner (a few calls per control step): no fancy indexing, the
+        constant blocks come from a template."""
+        ls, m = self.l_s, self._m
         s, c = np.sin(theta), np.cos(theta)
+        sf, cf = s[1:-1], c[1:-1]
         grad = self._d.T @ (self.k * (self._d @ theta - self.gamma0))
-        f_u = grad[free] + ls * (-s[free] * mu[0] + c[free] * mu[1])
-        d = poses[1, :2] - poses[0, :2]
-        f_mu = ls * np.array([c.sum(), s.sum()]) - d - self.compliance * mu
-        m = free.size
-        kkt = np.zeros((m + 2, m + 2))
-        kkt[:m, :m] = self._h_theta[np.ix_(free, free)]
-        kkt[np.arange(m), np.arange(m)] += ls * (-c[free] * mu[0] - s[free] * mu[1])
-        cons = ls * np.stack([-s[free], c[free]])  # (2, m) dh/du
-        kkt[:m, m:] = cons.T
-        kkt[m:, :m] = cons
-        kkt[m:, m:] = -self.compliance * np.eye(2)
-        return np.concatenate([f_u, f_mu]), kkt
+        f = np.empty(m + 2)
+        f[:m] = grad[1:-1] + ls * (cf * mu[1] - sf * mu[0])
+        f[m] = ls * c.sum() - (poses[1, 0] - poses[0, 0]) - self.compliance * mu[0]
+        f[m + 1] = ls * s.sum() - (poses[1, 1] - poses[0, 1]) - self.compliance * mu[1]
+        kkt = self._kkt_template.copy()
+        kkt[self._diag_m, self._diag_m] += ls * (-cf * mu[0] - sf * mu[1])
+        kkt[:m, m] = kkt[m, :m] = -ls * sf
+        kkt[:m, m + 1] = kkt[m + 1, :m] = ls * cf
+        return f, kkt
 
     # ------------------------------------------------------------------------------------------
     def _newton_kkt(self, poses, theta, mu, tol, max_iter, max_step):
@@ -135,11 +142,10 @@ class ElasticaModel:
         return None
 
     def _reduced_hessian(self, theta, mu, compliance):
-        ls, free = self.l_s, self._free
-        s, c = np.sin(theta[free]), np.cos(theta[free])
-        cons = ls * np.stack([-s, c])
-        hess = self._h_theta[np.ix_(free, free)] + cons.T @ cons / compliance
-        hess[np.diag_indices_from(hess)] += ls * (-c * mu[0] - s * mu[1])
+        ls = self.l_s
+        s, c = np.sin(theta[1:-1]), np.cos(theta[1:-1])
+        hess = self._h_ff + (ls * ls / compliance) * (np.outer(s, s) + np.outer(c, c))
+        hess[self._diag_m, self._diag_m] += ls * (-c * mu[0] - s * mu[1])
         return hess
 
     def _descend(self, poses, theta, compliance, max_iter=200, max_step=0.3):
