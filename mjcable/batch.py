@@ -4,8 +4,8 @@
   `success: false` and its `reason`, and the others go on.
 - Each job's outputs are written atomically (to a temporary name, then renamed) to
   `OUT/runs/<task>__<model>__<planner>[__mismatch]/` the moment it finishes.
-- `resume=True` skips jobs whose `result.json` exists and was made with the same job key, so an
-  interrupted batch (Ctrl-C, kill) picks up where it stopped; the final tables equal an
+- `resume=True` skips jobs whose `result.json` exists and was made with the same job key (jobs
+  that crashed are run again), so an interrupted batch (Ctrl-C, kill) picks up where it stopped; the final tables equal an
   uninterrupted batch's because every number in them comes from those per-job files.
 """
 
@@ -68,10 +68,13 @@ def run_job(job: Job, out_dir: str, plots: bool = True) -> dict[str, Any]:
         config = RunConfig(model=job.model, planner=job.planner, **job.config)
         result = run_task(task, config)
         summary = result.summary
-        if task.expect_unreachable:
-            from mjcable.reachability import best_error
+        from mjcable.reachability import best_error, plant_statics
 
+        if task.expect_unreachable:
             summary["best_reachable"] = best_error(task)
+        if not task.plant.is_nominal:
+            # What a planner that knew the plant's stiffness scatter could at best reach.
+            summary["oracle_best"] = best_error(task, plant_statics(task))
         np.savez_compressed(
             folder / "log.npz", **result.log.arrays(), profiles=np.array(result.profiles)
         )
@@ -103,7 +106,12 @@ def load_done(out_dir: Path, job: Job) -> dict[str, Any] | None:
         data = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    return data if data.get("job_key") == job.key() else None
+    if data.get("job_key") != job.key():
+        return None
+    reason = data.get("reason") or ""
+    if reason.startswith(("crashed:", "worker died:")):
+        return None  # a crash (e.g. a missing Menagerie) is retried, a failed run is not
+    return data
 
 
 class Progress:

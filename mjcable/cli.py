@@ -355,6 +355,16 @@ def _batch(args, models: list[str], title: str, compare: bool) -> int:
                 "",
                 disagreement,
             ]
+    oracle = report.oracle_table(results)
+    if oracle:
+        lines += [
+            "## Mismatched plant: planners against the oracle's best",
+            "",
+            "e_mean in mm. The oracle knows the simulated cable's stiffness scatter and "
+            "optimises the poses on its statics: no planner can do better on that cable.",
+            "",
+            oracle,
+        ]
     lines += ["## Failures", "", report.failures_section(results), "## Figures", ""]
     lines += [f"![{name}]({name})" for name in figures]
     (args.out / "report.md").write_text("\n".join(lines) + "\n")

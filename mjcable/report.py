@@ -156,6 +156,25 @@ def paper_tables(results: list[dict[str, Any]], model: str, mismatch: bool) -> s
     return "\n".join(out)
 
 
+def oracle_table(results: list[dict[str, Any]]) -> str:
+    """Mismatched plant: each planner's e_mean beside the oracle's best (the best any poses give
+    on the plant's own statics, known only to the oracle)."""
+    rows = {}
+    for r in results:
+        if r.get("mismatch") and r.get("oracle_best"):
+            rows.setdefault(r["task"], {})[(r["model"], r["planner"])] = r
+    if not rows:
+        return ""
+    keys = sorted({k for v in rows.values() for k in v})
+    head = " | ".join(f"{m} {p}" for m, p in keys)
+    lines = [f"| task | oracle best e_mean | {head} |", "|---|---|" + "---|" * len(keys)]
+    for task in sorted(rows):
+        oracle = next(iter(rows[task].values()))["oracle_best"].get("e_mean_mm")
+        cells = [_f(rows[task][k].get("e_mean_mm")) if k in rows[task] else "-" for k in keys]
+        lines.append(f"| {task} | {_f(oracle)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def failures_section(results: list[dict[str, Any]]) -> str:
     failed = [r for r in results if not r.get("success")]
     if not failed:
