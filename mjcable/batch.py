@@ -5,8 +5,9 @@
 - Each job's outputs are written atomically (to a temporary name, then renamed) to
   `OUT/runs/<task>__<model>__<planner>[__mismatch]/` the moment it finishes.
 - `resume=True` skips jobs whose `result.json` exists and was made with the same job key (jobs
-  that crashed are run again), so an interrupted batch (Ctrl-C, kill) picks up where it stopped; the final tables equal an
-  uninterrupted batch's because every number in them comes from those per-job files.
+  that crashed are run again), so an interrupted batch (Ctrl-C, kill) picks up where it
+  stopped; the final tables equal an uninterrupted batch's because every number in them comes
+  from those per-job files.
 """
 
 from __future__ import annotations
