@@ -24,23 +24,25 @@ def box_lsq(
     x = np.zeros(n)
     fixed = np.zeros(n, dtype=bool)
     tiny = 1e-15 * (1.0 + np.abs(hess).max())
+    inf = np.full(n, np.inf)
     for _ in range(10 * n + 10):
         free = ~fixed
         target = x.copy()
         if free.any():
-            h_ff = hess[np.ix_(free, free)]
-            r_f = rhs[free] - hess[np.ix_(free, fixed)] @ x[fixed]
+            rows = hess[free]
+            h_ff = rows[:, free]
+            r_f = rhs[free] - rows[:, fixed] @ x[fixed]
             try:
                 target[free] = np.linalg.solve(h_ff, r_f)
             except np.linalg.LinAlgError:
                 target[free] = np.linalg.lstsq(h_ff, r_f, rcond=None)[0]
         step = target - x
-        # Largest feasible fraction of the step.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            up = np.where(step > 0, (hi - x) / step, np.inf)
-            down = np.where(step < 0, (lo - x) / step, np.inf)
-        limits = np.minimum(up, down)
-        limits[fixed] = np.inf
+        # Largest feasible fraction of the step (divisions only where the step is nonzero).
+        limits = inf.copy()
+        up = (step > 0) & free
+        down = (step < 0) & free
+        limits[up] = (hi[up] - x[up]) / step[up]
+        limits[down] = (lo[down] - x[down]) / step[down]
         alpha = float(limits.min(initial=np.inf))
         if alpha >= 1.0:
             x = target

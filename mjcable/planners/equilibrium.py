@@ -14,9 +14,11 @@ the measured shape closest to the current profile:
 - The prediction is anchored on the *measured* shape (closed loop), so a plant that differs
   from the model (stiffness, natural curvature, scatter, a MuJoCo chain) only perturbs J, not
   the fixed point: the step is zero only where the measured shape can no longer be improved.
-- Only a fraction `gain` (0.05) of the error is corrected per control period (a time constant
-  of dt / gain = 0.2 s): far from the profile the velocity bound limits the step anyway; close
-  to it the small gain keeps the loop from ringing with the cable's own dynamics.
+- Only a fraction of the error is corrected per control period: `gain` (0.01, a time constant
+  dt / gain = 1 s) within a millimetre or so of the profile, rising linearly to `far_gain`
+  (0.05) at a mean error of `far_mm` (5 mm). Far from the profile the velocity bound limits the
+  step anyway; close to it the small gain keeps the loop from ringing with the cable's own
+  dynamics (seen on the mass-spring cable with 0.05 throughout: the error oscillated at 1-3 mm).
 - The length term of eq. 5 becomes a constraint: the model is inextensible, so the only way to
   stretch the cable is to pull a taut one, and the step is limited so that the predicted pull
   stays below `max_stretch` (1e-5 L by default), linearised like the rest.
@@ -40,6 +42,8 @@ class EquilibriumPlanner:
         reg: float = 1e-3,
         max_stretch: float | None = None,
         gain: float = 0.01,
+        far_gain: float = 0.05,
+        far_mm: float = 5.0,
         every_step: bool = False,
     ):
         self.context = context
@@ -47,9 +51,13 @@ class EquilibriumPlanner:
         length = context.l_s * (context.n - 1)
         self.max_stretch = 1e-5 * length if max_stretch is None else max_stretch
         self.resync = resync_mm * 1e-3
-        if not 0.0 < gain <= 1.0:
-            raise ConfigError(f"planner gain: expected 0 < gain <= 1, got {gain}")
-        self.gain = gain
+        if not 0.0 < gain <= far_gain <= 1.0:
+            raise ConfigError(
+                f"planner gains: expected 0 < gain <= far_gain <= 1, got {gain} and {far_gain}"
+            )
+        if not far_mm > 0:
+            raise ConfigError(f"planner far_mm: expected a number > 0, got {far_mm}")
+        self.gain, self.far_gain, self.far = gain, far_gain, far_mm * 1e-3
         self.every_step = every_step
         self.reg = reg
         self.eq: Equilibrium | None = None
@@ -94,7 +102,9 @@ class EquilibriumPlanner:
         # Aim for a fraction `gain` of the remaining error each control period: the cable needs
         # a few tenths of a second to settle after a move, and correcting the whole error every
         # 10 ms against a shape that is still moving makes the loop ring (seen on mass-spring).
-        residual = self.gain * (measured - profile).ravel()
+        error = measured - profile
+        closeness = min(1.0, float(np.linalg.norm(error, axis=1).mean()) / self.far)
+        residual = (self.gain + (self.far_gain - self.gain) * closeness) * error.ravel()
         dg = bounded_step(self.context, jac, residual, self.reg)
         stretch = self.model.stretch(eq)
         if stretch + dstretch @ dg.ravel() > self.max_stretch:

@@ -7,7 +7,8 @@ shape, so only the first- and last-but-one segment lengths vary. Deviation from 
 length term is squared. The printed alpha * sum(l_i - l_s) is unbounded below and rewards
 compression (about alpha / (2 q) ~ 2.5 mm of bias on c_2 and c_{N-1}).
 
-Solved as a bounded Gauss-Newton problem (three relinearisations inside the per-step box).
+Solved as a bounded Gauss-Newton problem, two linearisations inside the per-step box (a third
+changed e_mean by < 1e-8 mm on bideform-tc2, bmdeform-tc4 and uideform-tc2).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from mjcable.planners import PlannerContext, bounded_step
 
 
 class PaperPlanner:
-    def __init__(self, context: PlannerContext, *, iterations: int = 3, reg: float = 1e-12):
+    def __init__(self, context: PlannerContext, *, iterations: int = 2, reg: float = 1e-12):
         self.context = context
         self.iterations = iterations
         self.reg = reg
