@@ -13,10 +13,12 @@ One run:
    what it can), or after `stage_timeout_s`.
 5. Settle: hold the last poses for `settle_s`, then measure the final shape and the metrics.
 
-Every failure (a plant that diverges, an unreachable pose, a planner that breaks its bounds, a run
-past `max_sim_s` or `max_wall_s`) ends the run with `success: false` and a `reason`; the metrics
-of the last measured shape are still reported. The numbers are deterministic: the same task and
-options give bit-identical results (only `wall_time_s` and the `timing` records vary).
+Every failure (a plant that diverges: non-finite points, or a point moving faster than
+`max_point_speed`, energy the cable cannot have; an unreachable pose; a planner that breaks its
+bounds; a run past `max_sim_s` or `max_wall_s`) ends the run with `success: false` and a
+`reason`; the metrics of the last measured shape are still reported. The numbers are
+deterministic: the same task and options give bit-identical results (only `wall_time_s` and
+plants' timing diagnostics vary).
 """
 
 from __future__ import annotations
@@ -57,6 +59,9 @@ class RunConfig:
     settle_s: float = 1.0
     max_sim_s: float = 600.0
     max_wall_s: float = 900.0
+    #: A measured point moving faster than this (m/s, between control steps) means the
+    #: simulation is gaining energy it cannot have: the grippers move at 0.03 m/s.
+    max_point_speed: float = 5.0
     success_mean_mm: float = 1.0
     success_max_mm: float = 5.0
     plant_options: dict[str, Any] = field(default_factory=dict)
@@ -73,6 +78,7 @@ class RunConfig:
             "max_wall_s",
             "success_mean_mm",
             "success_max_mm",
+            "max_point_speed",
         )
         for name in positive:
             value = getattr(self, name)
@@ -193,6 +199,12 @@ def run_task(
         shape = plant.measure()
         if not np.all(np.isfinite(shape)):
             raise RunFailure("diverged: the plant returned non-finite points")
+        speed = float(np.linalg.norm(shape - state["shape"], axis=1).max()) / duration
+        if speed > config.max_point_speed:
+            raise RunFailure(
+                f"diverged: a cable point moved at {speed:.3g} m/s (limit "
+                f"{config.max_point_speed:g} m/s) at t = {plant.time:.2f} s"
+            )
         state["shape"] = shape
         emit_frame(profile)
         if plant.time > config.max_sim_s:

@@ -17,6 +17,7 @@ from mjcable.task import load_task
 plants.PLANTS.setdefault("quasi-static", "qs_plant:QuasiStaticPlant")
 plants.PLANTS.setdefault("nan-plant", "test_runner:NanPlant")
 plants.PLANTS.setdefault("breaking-plant", "test_runner:BreakingPlant")
+plants.PLANTS.setdefault("jumping-plant", "test_runner:JumpingPlant")
 planners.PLANNERS.setdefault("nan-planner", "test_runner:NanPlanner")
 planners.PLANNERS.setdefault("greedy-planner", "test_runner:GreedyPlanner")
 
@@ -28,6 +29,16 @@ class NanPlant(QuasiStaticPlant):
         points = super().measure()
         if self.time > 0.6:
             points[3] = np.nan
+        return points
+
+
+class JumpingPlant(QuasiStaticPlant):
+    """Gains energy from nowhere: the cable jumps 10 cm after 0.7 s."""
+
+    def measure(self):
+        points = super().measure()
+        if self.time > 0.7:
+            points = points + [0.0, 0.1]
         return points
 
 
@@ -74,6 +85,7 @@ def test_a_successful_run_reports_the_final_metrics(task):
     ("model", "planner", "config", "reason"),
     [
         ("nan-plant", "equilibrium", {}, "diverged"),
+        ("jumping-plant", "equilibrium", {}, "diverged: a cable point moved at"),
         ("breaking-plant", "equilibrium", {}, "unreachable"),
         ("quasi-static", "nan-planner", {}, "planner returned invalid poses"),
         ("quasi-static", "greedy-planner", {}, "broke the velocity bound"),
