@@ -49,7 +49,7 @@ def run_benchmarks(what: list[str]) -> int:
     if "mujoco" in what:
         from mjcable.bench_mujoco import main as mujoco_main
 
-        mujoco_main()
+        mujoco_main([])
     if "reproduce" in what:
         r = bench_reproduce()
         out.write(
