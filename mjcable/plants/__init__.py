@@ -12,6 +12,7 @@ To add a plant, write one module with a class that follows :class:`Plant` and ad
 from __future__ import annotations
 
 import importlib
+import math
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -48,6 +49,21 @@ class Plant(Protocol):
 
     def diagnostics(self) -> dict[str, Any]:
         """Plain-data health figures for result.json (e.g. largest strain, plane deviation)."""
+
+
+def checked_target(target: np.ndarray, duration: float) -> np.ndarray:
+    """The checks every :meth:`Plant.move` starts with: `target` as a float (2, 3) array, finite
+    (else PlantFailure "diverged: ..."), and a finite `duration` >= 0 (else ValueError)."""
+    from mjcable.errors import PlantFailure
+
+    target = np.array(target, dtype=float)
+    if target.shape != (2, 3):
+        raise ValueError(f"target must have shape (2, 3), got {target.shape}")
+    if not np.isfinite(target).all():
+        raise PlantFailure(f"diverged: non-finite target poses {target.tolist()}")
+    if not (math.isfinite(duration) and duration >= 0.0):
+        raise ValueError(f"duration must be a finite number >= 0, got {duration!r}")
+    return target
 
 
 def plant_names() -> list[str]:

@@ -38,6 +38,7 @@ import numpy as np
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.geometry import poses_from_shape
 from mjcable.massspring import BENDING_LAWS, CLAMPS, SOLVERS, MassSpringCable, SolveFailure
+from mjcable.plants import checked_target
 from mjcable.task import Task
 
 _TWO_PI = 2.0 * math.pi
@@ -104,13 +105,7 @@ class MassSpringPlant:
     def move(self, target: np.ndarray, duration: float) -> None:
         if self._failure is not None:
             raise PlantFailure(self._failure)
-        target = np.array(target, dtype=float)
-        if target.shape != (2, 3):
-            raise ValueError(f"target must have shape (2, 3), got {target.shape}")
-        if not math.isfinite(float(target.sum())):
-            raise PlantFailure(f"diverged: non-finite target poses {target.tolist()}")
-        if not (duration >= 0.0 and math.isfinite(duration)):
-            raise ValueError(f"duration must be a finite number >= 0, got {duration!r}")
+        target = checked_target(target, duration)
         steps = max(1, round(duration / self.h))
         p0 = self._poses
         delta = target - p0

@@ -60,6 +60,7 @@ import numpy as np
 from mjcable import mjchain
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.geometry import poses_from_shape, wrap_angle
+from mjcable.plants import checked_target
 from mjcable.task import Task
 
 _GRIPPER_MASS = 100.0  # kg; the weld's reaction barely moves it, and it is reset every step
@@ -276,13 +277,7 @@ class MujocoCablePlant:
     def move(self, target: np.ndarray, duration: float) -> None:
         if self._failure is not None:
             raise PlantFailure(self._failure)
-        target = np.array(target, dtype=float)
-        if target.shape != (2, 3):
-            raise ValueError(f"target must have shape (2, 3), got {target.shape}")
-        if not np.isfinite(target).all():
-            raise PlantFailure(f"diverged: non-finite target poses {target.tolist()}")
-        if not (duration >= 0.0 and math.isfinite(duration)):
-            raise ValueError(f"duration must be a finite number >= 0, got {duration!r}")
+        target = checked_target(target, duration)
         dt = self.timestep
         steps = max(1, round(duration / dt))
         start = self._drive

@@ -59,6 +59,7 @@ import numpy as np
 from mjcable import menagerie, mjchain
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.geometry import poses_from_shape, wrap_angle
+from mjcable.plants import checked_target
 from mjcable.task import Task
 
 #: The repository's MJCF folder (our own models; the iiwa comes from the Menagerie).
@@ -808,11 +809,7 @@ class MujocoIiwaPlant:
         """Drive both tcps linearly (phi the short way round) from the commanded poses to
         `target` over `duration` s: whole physics steps, the remainder carried to the next move,
         so ``time`` is always ``steps * timestep``."""
-        target = np.array(target, dtype=float).reshape(2, 3)
-        if not np.all(np.isfinite(target)):
-            raise PlantFailure("diverged: non-finite target poses")
-        if not (math.isfinite(duration) and duration >= 0.0):
-            raise ValueError(f"duration must be a finite number >= 0, got {duration!r}")
+        target = checked_target(target, duration)
         start = self._commanded.copy()
         target[:, 2] = start[:, 2] + wrap_angle(target[:, 2] - start[:, 2])
         self._step_debt += float(duration) / self.timestep
