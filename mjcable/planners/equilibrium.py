@@ -15,8 +15,8 @@ the measured shape closest to the current profile:
   from the model (stiffness, natural curvature, scatter, a MuJoCo chain) only perturbs J, not
   the fixed point: the step is zero only where the measured shape can no longer be improved.
 - Only a fraction of the error is corrected per control period: `gain` (0.01, a time constant
-  dt / gain = 1 s) within a millimetre or so of the profile, rising linearly to `far_gain`
-  (0.05) at a mean error of `far_mm` (5 mm). Far from the profile the velocity bound limits the
+  dt / gain = 1 s) at the profile, rising linearly with the mean error to `far_gain` (0.05) at
+  `far_mm` (5 mm) and beyond. Far from the profile the velocity bound limits the
   step anyway; close to it the small gain keeps the loop from ringing with the cable's own
   dynamics (seen on the mass-spring cable with 0.05 throughout: the error oscillated at 1-3 mm).
 - The length term of eq. 5 becomes a constraint: the model is inextensible, so the only way to
