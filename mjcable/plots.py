@@ -124,8 +124,10 @@ def plot_shape_grid(path: Path, panels: list[dict[str, Any]], title: str, cols: 
             ax, panel["initial"], panel["desired"], None, panel.get("profiles", ()), panel["title"]
         )
         for j, (label, shape) in enumerate(panel.get("finals", {}).items()):
-            color = MODEL_COLORS.get(label.split(" ")[0], cmap(j + 3))
-            ax.plot(shape[:, 0], shape[:, 1], "x--", ms=4, lw=1.0, color=color, label=label)
+            model, _, planner = label.partition(" ")
+            color = MODEL_COLORS.get(model, cmap(j + 3))
+            style = "+:" if planner == "paper" else "x--"  # the model's colour, the planner's line
+            ax.plot(shape[:, 0], shape[:, 1], style, ms=4, lw=1.0, color=color, label=label)
     for ax in axs.ravel()[len(panels) :]:
         ax.axis("off")
     handles, labels = axs.ravel()[0].get_legend_handles_labels()
