@@ -352,7 +352,8 @@ def _quat_z(angle: float) -> np.ndarray:
     return np.array([math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle)])
 
 
-def _pose_inverse(pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pose_inverse(pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse (position, quaternion) of a rigid transform."""
     inv = np.zeros(4)
     mujoco.mju_negQuat(inv, np.asarray(quat, dtype=float))
     p = np.zeros(3)
@@ -447,7 +448,7 @@ def add_chain(
         )
         # relpose = holder frame seen from the last capsule's frame:
         # capsule -> tip node (l_last, 0, 0) -> inverse(tip frame in holder).
-        ipos, iquat = _pose_inverse(np.asarray(tpos, float), np.asarray(tquat, float))
+        ipos, iquat = pose_inverse(np.asarray(tpos, float), np.asarray(tquat, float))
         rel_pos = ipos + np.array([lengths[-1], 0.0, 0.0])
         weld = f"{prefix}_weld"
         eq = spec.add_equality(name=weld)

@@ -15,12 +15,8 @@ import numpy as np
 
 from mjcable.geometry import poses_from_shape
 from mjcable.metrics import shape_metrics
-from mjcable.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
+from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
 from mjcable.task import Task
-
-
-def _move(model: ElasticaModel, eq: Equilibrium, poses: np.ndarray) -> Equilibrium:
-    return model.continue_to(eq, poses)
 
 
 def _descend(model, eq, desired, free, iterations=150):
@@ -37,7 +33,7 @@ def _descend(model, eq, desired, free, iterations=150):
         poses = eq.poses.copy().ravel()
         poses[free] += step_free
         try:
-            trial = _move(model, eq, poses.reshape(2, 3))
+            trial = model.continue_to(eq, poses.reshape(2, 3))
         except EquilibriumNotFound:
             lam *= 10.0
             continue
@@ -86,7 +82,7 @@ def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
         try:
             eq = eq0
             for s in np.linspace(0.0, 1.0, 21)[1:]:
-                eq = _move(model, eq, g0 + (start - g0) * s)
+                eq = model.continue_to(eq, g0 + (start - g0) * s)
             candidates.append(eq)
         except EquilibriumNotFound:
             continue

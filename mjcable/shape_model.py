@@ -327,8 +327,3 @@ class ElasticaModel:
 
 def _wrap(angle: float) -> float:
     return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
-
-
-def model_for(n: int, l_s: float) -> ElasticaModel:
-    """The planner's nominal model: uniform stiffness, straight at rest."""
-    return ElasticaModel(n, l_s)

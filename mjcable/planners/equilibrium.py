@@ -44,7 +44,6 @@ class EquilibriumPlanner:
         gain: float = 0.01,
         far_gain: float = 0.05,
         far_mm: float = 5.0,
-        every_step: bool = False,
     ):
         self.context = context
         self.model = ElasticaModel(context.n, context.l_s)
@@ -58,7 +57,6 @@ class EquilibriumPlanner:
         if not far_mm > 0:
             raise ConfigError(f"planner far_mm: expected a number > 0, got {far_mm}")
         self.gain, self.far_gain, self.far = gain, far_gain, far_mm * 1e-3
-        self.every_step = every_step
         self.reg = reg
         self.eq: Equilibrium | None = None
         self.resyncs = 0
@@ -70,15 +68,6 @@ class EquilibriumPlanner:
     def _track(self, measured: np.ndarray, poses: np.ndarray) -> Equilibrium:
         """The model's equilibrium at the commanded poses, on the measured cable's branch."""
         eq = None
-        if self.every_step:
-            try:
-                eq = self.model.solve_from_points(poses, measured)
-                if np.abs(eq.points - measured).max() <= self.resync:
-                    self.eq = eq
-                    return eq
-            except EquilibriumNotFound:
-                pass
-            eq = None
         if self.eq is not None:
             try:
                 eq = self.model.continue_to(self.eq, poses)

@@ -1156,7 +1156,7 @@ def demo_xml() -> str:
             f'relpose="{_fmt(rel)}" solref="0.004 1"/>'
         )
     # The tip capsule to gripper 2's chain frame: anchor = the chain frame seen from the capsule.
-    ipos, iquat = _pose_inverse(*_CHAIN_FRAME)
+    ipos, iquat = mjchain.pose_inverse(*_CHAIN_FRAME)
     anchor = ipos + np.array([tip, 0.0, 0.0])
     lines.append(
         f'    <weld name="cable_weld" body1="cable_b{len(lengths) - 1}" body2="demo_grip2" '
@@ -1198,14 +1198,6 @@ def demo_xml() -> str:
             ctrl[full.actuator(f"{arm}/{a}").id] = fd.qpos[full.joint(f"{arm}/{j}").qposadr[0]]
     text = text.replace("KEY_QPOS", _fmt(fd.qpos)).replace("KEY_CTRL", _fmt(ctrl))
     return text
-
-
-def _pose_inverse(pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    inv = np.zeros(4)
-    mujoco.mju_negQuat(inv, np.asarray(quat, dtype=float))
-    out = np.zeros(3)
-    mujoco.mju_rotVecQuat(out, -np.asarray(pos, dtype=float), inv)
-    return out, inv
 
 
 def main(argv: list[str] | None = None) -> int:
