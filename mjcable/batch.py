@@ -69,13 +69,15 @@ def run_job(job: Job, out_dir: str, plots: bool = True) -> dict[str, Any]:
         config = RunConfig(model=job.model, planner=job.planner, **job.config)
         result = run_task(task, config)
         summary = result.summary
-        from mjcable.reachability import best_error, plant_statics
+        from mjcable.reachability import best_error
 
         if task.expect_unreachable:
             summary["best_reachable"] = best_error(task)
-        if not task.plant.is_nominal:
-            # What a planner that knew the plant's stiffness scatter could at best reach.
-            summary["oracle_best"] = best_error(task, plant_statics(task))
+        statics = result.statics
+        if statics is not None and (not task.plant.is_nominal or statics.n != task.cable.points):
+            # What a planner that knew the plant's statics (its stiffness scatter, its finer
+            # discretisation) could at best reach.
+            summary["oracle_best"] = best_error(task, statics)
         np.savez_compressed(
             folder / "log.npz", **result.log.arrays(), profiles=np.array(result.profiles)
         )

@@ -358,10 +358,12 @@ def _batch(args, models: list[str], title: str, compare: bool) -> int:
     oracle = report.oracle_table(results)
     if oracle:
         lines += [
-            "## Mismatched plant: planners against the oracle's best",
+            "## Planners against the oracle's best",
             "",
-            "e_mean in mm. The oracle knows the simulated cable's stiffness scatter and "
-            "optimises the poses on its statics: no planner can do better on that cable.",
+            "e_mean in mm. The oracle knows the simulated cable's statics (a mismatched "
+            "plant's stiffness scatter; the MuJoCo chain's 20 capsules where the planner "
+            "assumes 10 points) and optimises the poses on them: no planner can do better on "
+            "that cable. The planner's own model needs no oracle.",
             "",
             oracle,
         ]

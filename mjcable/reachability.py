@@ -7,24 +7,64 @@ Levenberg-Marquardt over the setup's free pose coordinates on the planner's shap
 equilibrium, from several starts (the initial poses, and the free coordinates put at the desired
 shape's poses); the lowest mean error wins. It ignores velocity bounds and stages: a lower bound
 on any planner's error on the nominal cable (up to local minima, hence the starts).
+
+The model may be finer than the task (the MuJoCo chain's statics, :func:`chain_statics`): its
+points are then observed as the plant measures them, N points evenly spaced by arc length, a
+fixed linear map of the model's points because its segments all have the same length.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mjcable.geometry import poses_from_shape
+from mjcable.geometry import poses_from_shape, resample_by_arclength
 from mjcable.metrics import shape_metrics
 from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
 from mjcable.task import Task
 
 
-def _descend(model, eq, desired, free, iterations=150):
+def arclength_weights(n_model: int, n: int) -> np.ndarray:
+    """(n, n_model) linear map from the points of an equal-segment polyline to n points evenly
+    spaced along it by arc length (what :func:`~mjcable.geometry.resample_by_arclength` does)."""
+    s = np.linspace(0.0, n_model - 1.0, n)  # arc length in segments
+    k = np.minimum(np.floor(s).astype(int), n_model - 2)
+    frac = s - k
+    w = np.zeros((n, n_model))
+    w[np.arange(n), k] = 1.0 - frac
+    w[np.arange(n), k + 1] = frac
+    return w
+
+
+class _Observed:
+    """A shape model seen through a fixed linear map of its points (identity if n matches)."""
+
+    def __init__(self, model: ElasticaModel, n: int):
+        self.model = model
+        self.w = None if model.n == n else arclength_weights(model.n, n)
+
+    def points(self, eq) -> np.ndarray:
+        return eq.points if self.w is None else self.w @ eq.points
+
+    def jacobian(self, eq) -> np.ndarray:
+        jac = self.model.jacobian(eq)
+        if self.w is None:
+            return jac
+        per_point = jac.reshape(self.model.n, 2, 6)
+        return np.einsum("ik,kdj->idj", self.w, per_point).reshape(-1, 6)
+
+    def from_points(self, poses, points) -> object:
+        if self.w is not None:
+            points = resample_by_arclength(points, self.model.n)
+        return self.model.solve_from_points(poses, points)
+
+
+def _descend(seen: _Observed, eq, desired, free, iterations=150):
+    model = seen.model
     lam = 1e-3
-    err = float(np.sum((eq.points - desired) ** 2))
+    err = float(np.sum((seen.points(eq) - desired) ** 2))
     for _ in range(iterations):
-        jac = model.jacobian(eq)[:, free]
-        r = (eq.points - desired).ravel()
+        jac = seen.jacobian(eq)[:, free]
+        r = (seen.points(eq) - desired).ravel()
         h = jac.T @ jac
         step_free = np.linalg.solve(h + lam * np.diag(np.diag(h) + 1e-12), -jac.T @ r)
         biggest = np.abs(step_free).max()
@@ -37,7 +77,7 @@ def _descend(model, eq, desired, free, iterations=150):
         except EquilibriumNotFound:
             lam *= 10.0
             continue
-        trial_err = float(np.sum((trial.points - desired) ** 2))
+        trial_err = float(np.sum((seen.points(trial) - desired) ** 2))
         if trial_err < err:
             improvement = err - trial_err
             eq, err, lam = trial, trial_err, max(lam / 3.0, 1e-9)
@@ -62,14 +102,31 @@ def plant_statics(task: Task) -> ElasticaModel:
     )
 
 
+def chain_statics(task: Task, segments: int = 20) -> ElasticaModel:
+    """The quasi-static model of the MuJoCo chain with "paper" ends (the plants' default), the
+    task's ``[plant]`` mismatch included: M capsules of L/M, one joint at each inner node, end
+    capsules along the grippers' phi. That is the discrete elastica with M + 1 points and the
+    chain's joint stiffnesses and rest angles (a chain of N - 1 capsules *is* the planner's
+    model)."""
+    from mjcable.mjchain import ChainParams
+
+    params = ChainParams.from_task(task, segments=segments, end_treatment="paper")
+    k = params.joint_stiffness
+    return ElasticaModel(
+        segments + 1, task.cable.length / segments, k / k.mean(), params.rest_angle_array
+    )
+
+
 def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
     """Best metrics (mm) one can reach on `task` with its setup's free coordinates, on `model`
-    (default: the planner's nominal model)."""
+    (default: the planner's nominal model; a model with other than N points is observed at N
+    points evenly spaced by arc length, as the MuJoCo plants measure their chain)."""
     if model is None:
         model = ElasticaModel(task.cable.points, task.cable.segment_length)
+    seen = _Observed(model, task.cable.points)
     free = task.dof.ravel()
     g0 = poses_from_shape(task.initial)
-    eq0 = model.solve_from_points(g0, task.initial)
+    eq0 = seen.from_points(g0, task.initial)
     goal = poses_from_shape(task.desired)
     goal[:, 2] = g0[:, 2] + (goal[:, 2] - g0[:, 2] + np.pi) % (2 * np.pi) - np.pi
     starts = [g0.copy()]
@@ -88,15 +145,16 @@ def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
             continue
     if not task.expect_unreachable:  # the desired shape's own poses, on the branch nearest it
         try:
-            candidates.append(model.solve_from_points(goal, task.desired))
+            candidates.append(seen.from_points(goal, task.desired))
         except EquilibriumNotFound:
             pass
     for eq in candidates:
         try:
-            eq = _descend(model, eq, task.desired, free)
+            eq = _descend(seen, eq, task.desired, free)
         except EquilibriumNotFound:
             continue
-        metrics = shape_metrics(eq.points, task.desired)
+        shape = seen.points(eq)
+        metrics = shape_metrics(shape, task.desired)
         if best is None or metrics["e_mean_mm"] < best["e_mean_mm"]:
-            best = {**metrics, "poses": eq.poses.tolist(), "shape": eq.points.tolist()}
+            best = {**metrics, "poses": eq.poses.tolist(), "shape": shape.tolist()}
     return best or {"e_mean_mm": float("nan"), "reason": "no equilibrium found"}

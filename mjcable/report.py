@@ -157,21 +157,25 @@ def paper_tables(results: list[dict[str, Any]], model: str, mismatch: bool) -> s
 
 
 def oracle_table(results: list[dict[str, Any]]) -> str:
-    """Mismatched plant: each planner's e_mean beside the oracle's best (the best any poses give
-    on the plant's own statics, known only to the oracle)."""
-    rows = {}
+    """Each planner's e_mean beside the oracle's best: the best any poses give on the plant's
+    own statics (its stiffness scatter, its discretisation), which only the oracle knows. One
+    row per task, model and plant."""
+    rows: dict[tuple, dict[str, dict[str, Any]]] = {}
     for r in results:
-        if r.get("mismatch") and r.get("oracle_best"):
-            rows.setdefault(r["task"], {})[(r["model"], r["planner"])] = r
+        if r.get("oracle_best"):
+            key = (r["task"], r["model"], "mismatch" if r.get("mismatch") else "nominal")
+            rows.setdefault(key, {})[r["planner"]] = r
     if not rows:
         return ""
-    keys = sorted({k for v in rows.values() for k in v})
-    head = " | ".join(f"{m} {p}" for m, p in keys)
-    lines = [f"| task | oracle best e_mean | {head} |", "|---|---|" + "---|" * len(keys)]
-    for task in sorted(rows):
-        oracle = next(iter(rows[task].values()))["oracle_best"].get("e_mean_mm")
-        cells = [_f(rows[task][k].get("e_mean_mm")) if k in rows[task] else "-" for k in keys]
-        lines.append(f"| {task} | {_f(oracle)} | " + " | ".join(cells) + " |")
+    planners = sorted({p for v in rows.values() for p in v})
+    lines = [
+        "| task | model | plant | oracle best e_mean | " + " | ".join(planners) + " |",
+        "|---|---|---|---|" + "---|" * len(planners),
+    ]
+    for key in sorted(rows):
+        oracle = next(iter(rows[key].values()))["oracle_best"].get("e_mean_mm")
+        cells = [_f(rows[key][p].get("e_mean_mm")) if p in rows[key] else "-" for p in planners]
+        lines.append(f"| {' | '.join(key)} | {_f(oracle)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -134,6 +134,8 @@ class RunResult:
     final_shape: np.ndarray
     log: RunLog
     task: Task
+    #: The plant's quasi-static model (``plant.statics()``, optional), for the oracle.
+    statics: Any = None
 
 
 class _Stall:
@@ -311,7 +313,8 @@ def run_task(
     }
     if hasattr(planner, "resyncs"):
         summary["planner_resyncs"] = planner.resyncs
-    return RunResult(summary, profiles, final, log, task)
+    statics = plant.statics() if hasattr(plant, "statics") else None
+    return RunResult(summary, profiles, final, log, task, statics)
 
 
 def _check_step(target: np.ndarray, commanded: np.ndarray, bound: np.ndarray) -> None:

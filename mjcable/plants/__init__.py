@@ -50,6 +50,10 @@ class Plant(Protocol):
     def diagnostics(self) -> dict[str, Any]:
         """Plain-data health figures for result.json (e.g. largest strain, plane deviation)."""
 
+    # Optional: ``statics() -> ElasticaModel | None``, the plant's own quasi-static model
+    # (its stiffness scatter, its discretisation) where it has one. The batch uses it for the
+    # oracle: the best error any poses give on this plant, which no planner can beat.
+
 
 def checked_target(target: np.ndarray, duration: float) -> np.ndarray:
     """The checks every :meth:`Plant.move` starts with: `target` as a float (2, 3) array, finite

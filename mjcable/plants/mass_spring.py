@@ -99,6 +99,13 @@ class MassSpringPlant:
     def measure(self) -> np.ndarray:
         return self.model.points
 
+    def statics(self):
+        """The cable's quasi-static shape model, scatter and rest angles included (the limit of
+        stiff stretch springs); None for clamp "corrected", which that model does not have."""
+        from mjcable.reachability import plant_statics
+
+        return plant_statics(self.task) if self.model.clamp == "paper" else None
+
     def poses(self) -> np.ndarray:
         return self._poses.copy()
 

@@ -21,9 +21,9 @@ Choices made here
 - Plane. By default (``planar=True``) the chain's ball joints become hinges about the plane
   normal, so the cable cannot leave its plane, as in the paper's planar model. With ball joints
   (``planar=False``) a floating cable pushed together buckles out of the plane as readily as in
-  it (measured: 0.11 m on bideform-tc5 under the planner, 0.16 m pushing a straight cable
-  together by 0.1 m); only ``on_table=True`` (gravity and a table) then keeps it flat. The
-  capsules have gravity compensation (``gravcomp = 1``) and no contacts; the largest
+  it (measured: up to 83 mm on bideform-tc2 under the planner, 0.13 m pushing the straight cable
+  of bmdeform-tc1 together by 0.1 m); only ``on_table=True`` (gravity and a table) then keeps
+  it flat. The capsules have gravity compensation (``gravcomp = 1``) and no contacts; the largest
   out-of-plane node deviation is measured after every move. With ``on_table=True`` the cable
   feels gravity and rests on the table (capsule-table contacts only, sliding friction
   ``friction``, elliptic cones), for hysteresis studies.
@@ -298,6 +298,15 @@ class MujocoCablePlant:
         self._poses = target
         mujoco.mj_kinematics(m, d)
         self._check()
+
+    def statics(self):
+        """The chain's quasi-static model (:func:`mjcable.reachability.chain_statics`), for "paper"
+        ends off the table; None otherwise (friction makes the statics path-dependent)."""
+        from mjcable.reachability import chain_statics
+
+        if self.on_table or self.params.end_treatment != "paper":
+            return None
+        return chain_statics(self.task, self.params.segments)
 
     def diagnostics(self) -> dict[str, Any]:
         p = self.params

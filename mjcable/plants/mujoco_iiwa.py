@@ -844,6 +844,15 @@ class MujocoIiwaPlant:
         self._wall += _time.perf_counter() - wall0
         self._check_health()
 
+    def statics(self):
+        """The chain's quasi-static model (:func:`mjcable.reachability.chain_statics`), for "paper"
+        ends off the table; None otherwise (friction makes the statics path-dependent)."""
+        from mjcable.reachability import chain_statics
+
+        if self.on_table or self.params.end_treatment != "paper":
+            return None
+        return chain_statics(self.task, self.params.segments)
+
     def diagnostics(self) -> dict[str, Any]:
         """Plain-data health figures, sampled after every IK step: the largest out-of-plane
         excursion of a chain node (from the plane z = task plane), the closest any arm joint
