@@ -12,6 +12,14 @@ angle, so one arm can reach them; TC2, TC4, TC6 rotate end 1, which UIDeform can
 UIDeform files say `expect_unreachable = true` (the paper's UIDeform fails exactly there).
 BMDeform has six cases of its own (Fig. 9, L = 0.50 m), far from the initial shape.
 
+The tasks must test the planner, not the difference between the cable models: every desired
+shape (an equilibrium of the 10-point model) must also be one the 20-capsule MuJoCo chain can
+take to within MAX_MODEL_GAP_MM (mean error, poses optimised on the chain's statics,
+:func:`mjcable.reachability.chain_statics`). The two discretisations disagree by about 2 mm per
+radian of the sharpest joint bend, so the poses keep every bend below about 0.35 rad (the first
+version of these cases bent up to 0.72 rad and left gaps of 0.9-1.7 mm, which no planner could
+close on the chain).
+
 Run `mjcable make-tasks --out tasks` to rewrite the files; they are deterministic.
 """
 
@@ -23,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from mjcable.geometry import resample_by_arclength, segment_angles, unit
+from mjcable.reachability import best_error, chain_statics
 from mjcable.shape_model import ElasticaModel
 from mjcable.task import Cable, Task, task_from_dict, task_to_toml
 
@@ -31,6 +40,10 @@ from mjcable.task import Cable, Task, task_from_dict, task_to_toml
 #: rings for seconds (seen with a softest mode of 0.05 on three early cases). Unit-free: the
 #: smallest eigenvalue of the energy Hessian in the free angles with unit joint stiffness.
 MIN_SOFTEST_MODE = 0.15
+
+#: Largest mean error (mm) at which the 20-capsule chain can hold a desired shape (see above).
+MAX_MODEL_GAP_MM = 0.7
+CHAIN_SEGMENTS = 20
 
 CABLE_70 = Cable(0.70, 10, 0.004, 100e6, 25.0, 0.02)
 CABLE_50 = Cable(0.50, 10, 0.004, 100e6, 25.0, 0.02)
@@ -49,38 +62,42 @@ FIG5 = [
     Case(
         1,
         "initial and desired shapes slightly different: an easy task",
-        ((0, 0, 0.15), (0.64, 0.06, -0.15)),
-        ((0, 0, 0.15), (0.62, 0.11, 0.10)),
+        ((0, 0, 0.10), (0.68, 0.03, -0.10)),
+        ((0, 0, 0.10), (0.67, 0.07, 0.05)),
     ),
     Case(
         2,
         "initial shape with a large negative slope, desired shape with a positive slope",
-        ((0, 0, -0.55), (0.56, -0.30, -0.20)),
-        ((0, 0, 0.50), (0.57, 0.27, 0.20)),
+        ((0, 0, -0.50), (0.62, -0.28, -0.35)),
+        ((0, 0, 0.50), (0.62, 0.28, 0.35)),
     ),
     Case(
         3,
         "flat initial shape; desired rises to about the middle, then runs horizontal",
-        ((0, 0, 0.0), (0.70, 0.0, 0.0)),
-        ((0, 0, 0.0), (0.62, 0.21, 0.0)),
+        # Flat to the eye (a 3.5 mm arc): a straight, taut cable is a bifurcation, and which
+        # way it buckles when first pushed is left to imperfections that differ between the
+        # models (the MuJoCo chain went down where the 10-point model went up, and no planner
+        # recovered). The arc decides the side; both ends keep phi1 = 0.02.
+        ((0, 0, 0.02), (0.69995, 0.0, -0.02)),
+        ((0, 0, 0.02), (0.66, 0.15, 0.0)),
     ),
     Case(
         4,
         "second half (near g2) concave down initially, concave up in the desired shape",
-        ((0, 0, 0.25), (0.60, 0.02, -0.70)),
-        ((0, 0, -0.25), (0.62, 0.02, 0.50)),
+        ((0, 0, 0.12), (0.675, 0.02, -0.22)),
+        ((0, 0, -0.10), (0.68, 0.02, 0.20)),
     ),
     Case(
         5,
         "a gentle smooth curve, a small deviation from the initial shape",
-        ((0, 0, 0.10), (0.67, 0.03, -0.10)),
-        ((0, 0, 0.10), (0.61, 0.16, 0.35)),
+        ((0, 0, 0.10), (0.675, 0.03, -0.08)),
+        ((0, 0, 0.10), (0.665, 0.11, 0.20)),
     ),
     Case(
         6,
         "like TC4, with the concavity change in the first half (near g1)",
-        ((0, 0, 0.60), (0.60, 0.05, -0.20)),
-        ((0, 0, -0.50), (0.60, 0.05, 0.25)),
+        ((0, 0, 0.22), (0.68, 0.03, -0.08)),
+        ((0, 0, -0.20), (0.68, 0.03, 0.08)),
     ),
 ]
 
@@ -102,13 +119,13 @@ FIG9 = [
         3,
         "a strong inflection: an arc moved up and bent into a sharp S",
         ((0.0, -0.22, 0.30), (0.48, -0.22, -0.30)),
-        ((0.05, 0.05, 0.70), (0.40, 0.20, 0.70)),
+        ((0.05, 0.05, 0.65), (0.49, 0.19, 0.65)),
     ),
     Case(
         4,
         "a C shape moved and opened into a wide arc the other way",
         ((0.05, -0.10, 0.90), (0.40, -0.10, -0.90)),
-        ((0.10, 0.25, -0.50), (0.55, 0.25, 0.50)),
+        ((0.10, 0.25, -0.30), (0.575, 0.25, 0.30)),
     ),
     Case(
         5,
@@ -153,6 +170,18 @@ def _shapes(cable: Cable, case: Case) -> tuple[np.ndarray, np.ndarray]:
     return initial, eq.points
 
 
+def check_model_gap(task: Task) -> float:
+    """The mean error (mm) of the MuJoCo chain's best fit to `task`'s desired shape; raises
+    RuntimeError above MAX_MODEL_GAP_MM."""
+    gap = best_error(task, chain_statics(task, CHAIN_SEGMENTS))["e_mean_mm"]
+    if not gap <= MAX_MODEL_GAP_MM:
+        raise RuntimeError(
+            f"{task.name}: the {CHAIN_SEGMENTS}-capsule chain cannot take the desired shape "
+            f"(best e_mean {gap:.2f} mm > {MAX_MODEL_GAP_MM} mm); pick gentler goal poses"
+        )
+    return gap
+
+
 def make_tasks() -> list[Task]:
     tasks = []
     for case in FIG5:
@@ -189,6 +218,9 @@ def make_tasks() -> list[Task]:
                 False,
             )
         )
+    for task in tasks:
+        if task.setup != "UIDeform":
+            check_model_gap(task)
     return tasks
 
 

@@ -467,14 +467,15 @@ def test_grasp_end_treatment_holds_l_s_in_each_gripper():
 
 def test_planar_chain_stays_in_plane_where_ball_joints_buckle_out_of_it():
     """A straight floating cable pushed together by 0.1 m: with ball joints it buckles out of
-    its plane (0.16 m measured); the default hinges keep it there and it buckles in-plane."""
+    its plane (0.13 m measured); the default hinges keep it there and it buckles in-plane."""
     from conftest import TASKS
 
     from mjcable.geometry import poses_from_shape
     from mjcable.plants.mujoco_cable import MujocoCablePlant
     from mjcable.task import load_task
 
-    task = load_task(TASKS / "bideform-tc3.toml")
+    task = load_task(TASKS / "bmdeform-tc1.toml")  # starts straight and taut
+    assert np.ptp(task.initial[:, 1]) < 1e-9
     deviation = {}
     for planar in (True, False):
         plant = MujocoCablePlant(task, planar=planar)

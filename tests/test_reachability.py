@@ -1,0 +1,80 @@
+"""The oracle's models (mjcable.reachability) and the shipped tasks they vet (mjcable.taskgen)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import TASKS
+
+from mjcable.geometry import poses_from_shape, resample_by_arclength
+from mjcable.reachability import arclength_weights, best_error, chain_statics
+from mjcable.task import PlantMismatch, load_task
+
+
+def test_arclength_weights_resample_an_equal_segment_polyline():
+    rng = np.random.default_rng(3)
+    angles = np.cumsum(rng.normal(scale=0.4, size=20))
+    polyline = np.vstack([[0.0, 0.0], np.cumsum(0.035 * np.c_[np.cos(angles), np.sin(angles)], 0)])
+    for n in (5, 10, 21):
+        expected = resample_by_arclength(polyline, n)
+        assert np.abs(arclength_weights(21, n) @ polyline - expected).max() < 1e-12
+
+
+@pytest.mark.parametrize("name", ["bideform-tc4", "bmdeform-tc3"])
+def test_mujoco_chain_settles_where_chain_statics_says(name):
+    """The oracle's model of the chain is the chain: driven along the same pose path, the MuJoCo
+    chain settles within 0.05 mm of chain_statics' equilibrium (4 um measured), while both
+    are about 10 mm from the 10-point desired shape at the desired poses."""
+    from mjcable.plants.mujoco_cable import MujocoCablePlant
+
+    task = load_task(TASKS / f"{name}.toml")
+    plant = MujocoCablePlant(task)
+    g0, g1 = poses_from_shape(task.initial), poses_from_shape(task.desired)
+    for k in range(1, 201):
+        plant.move(g0 + (g1 - g0) * k / 200, 0.02)
+    plant.move(g1, 3.0)
+    measured = plant.measure()
+
+    statics = chain_statics(task)
+    eq = statics.solve_from_points(g0, resample_by_arclength(task.initial, 21))
+    for s in np.linspace(0.0, 1.0, 41)[1:]:
+        eq = statics.continue_to(eq, g0 + (g1 - g0) * s)
+    predicted = arclength_weights(21, task.cable.points) @ eq.points
+    assert np.linalg.norm(measured - predicted, axis=1).max() < 5e-5
+    assert np.linalg.norm(measured - task.desired, axis=1).max() > 5e-3
+
+
+def test_chain_of_n_minus_1_capsules_is_the_planners_model():
+    task = load_task(TASKS / "bideform-tc4.toml")
+    assert best_error(task)["e_mean_mm"] < 1e-3
+    assert best_error(task, chain_statics(task, task.cable.points - 1))["e_mean_mm"] < 1e-3
+    # The 20-capsule chain cannot take the 10-point shape exactly, but close (taskgen's bound).
+    gap = best_error(task, chain_statics(task))["e_mean_mm"]
+    assert 0.1 < gap < 0.7
+
+
+def test_chain_statics_carries_the_plants_scatter():
+    mismatch = PlantMismatch(stiffness_scatter=0.3, natural_curvature=0.03, seed=0)
+    task = load_task(TASKS / "bideform-tc1.toml").with_plant(mismatch)
+    nominal = chain_statics(load_task(TASKS / "bideform-tc1.toml"))
+    scattered = chain_statics(task)
+    assert np.ptp(nominal.k) == 0.0 and np.ptp(scattered.k) > 0.1
+    assert np.allclose(scattered.gamma0, 0.03 / task.cable.segment_length * task.cable.length / 20)
+
+
+def test_shipped_tasks_are_what_taskgen_makes():
+    """`mjcable make-tasks` rebuilds tasks/ (to round-off), which includes its checks: every
+    desired shape away from a fold and, for BIDeform and BMDeform, within MAX_MODEL_GAP_MM of
+    a shape the 20-capsule chain can take."""
+    from mjcable.taskgen import MAX_MODEL_GAP_MM, check_model_gap, make_tasks
+
+    made = make_tasks()
+    assert len(made) == 18
+    for task in made:
+        shipped = load_task(TASKS / f"{task.name}.toml")
+        assert shipped.setup == task.setup
+        assert shipped.expect_unreachable == task.expect_unreachable
+        assert np.abs(shipped.initial - task.initial).max() < 1e-9
+        assert np.abs(shipped.desired - task.desired).max() < 1e-9
+        if task.setup != "UIDeform":
+            assert check_model_gap(shipped) <= MAX_MODEL_GAP_MM
