@@ -479,6 +479,43 @@ def add_chain(
     )
 
 
+def make_planar(
+    spec: mujoco.MjSpec, handles: ChainHandles, end_pitch: bool = True
+) -> tuple[str, ...]:
+    """Keep the chain in its plane: each ball joint becomes a hinge about the plane normal
+    (body z; same stiffness, damping, armature), so the cable cannot buckle out of the plane.
+
+    Out of the plane the chain is then rigid, and held at both ends (rigidly at end 1, by the
+    weld at end 2) it closes a stiff loop between the grippers: a 0.3 mm height difference
+    between two arms' tool points, or a 1.6 mrad pitch of one, has to go into the weld (seen:
+    the tip 1.02 mm out of the plane, the weld open by 1.3 mm, and stiffer arm servos made it
+    worse). So the end capsules also get a pitch hinge each (about body y, the joint stiffness
+    of the chain's first joint): the chain tilts as a near-rigid body to meet both grippers, a
+    mechanism with no buckling mode (the chain between the two pitch hinges stays rigid out of
+    the plane). With ideal grippers these hinges stay at zero. `end_pitch=False` leaves them
+    out (a cable on a table: the table holds it in the plane and carries its weight, which the
+    pitch hinges would otherwise have to). Returns the pitch joints' names. Call before
+    compiling."""
+    for name in handles.joints:
+        joint = spec.joint(name)
+        joint.type = mujoco.mjtJoint.mjJNT_HINGE
+        joint.axis = [0.0, 0.0, 1.0]
+    p = handles.params
+    pitch: list[str] = []
+    for body_name in (handles.bodies[0], handles.bodies[-1]) if end_pitch else ():
+        name = f"{body_name}_pitch"
+        find_body(spec, body_name).add_joint(
+            name=name,
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0.0, 1.0, 0.0],
+            stiffness=float(p.joint_stiffness[0]),
+            damping=float(p.joint_damping[0]),
+            armature=p.joint_armature,
+        )
+        pitch.append(name)
+    return tuple(pitch)
+
+
 def find_body(spec: mujoco.MjSpec, name: str) -> Any:
     """The ``MjsBody`` called `name`, or None (``spec.body`` on MuJoCo 4, ``find_body`` on 3)."""
     finder = getattr(spec, "body", None)

@@ -19,7 +19,9 @@ Choices made here
   counts whole steps. Angles are interpolated the short way round (their difference wrapped to
   (-pi, pi]); afterwards :meth:`poses` returns ``target`` itself.
 - Plane. By default (``planar=True``) the chain's ball joints become hinges about the plane
-  normal, so the cable cannot leave its plane, as in the paper's planar model. With ball joints
+  normal, so the cable cannot leave its plane, as in the paper's planar model (plus a pitch
+  hinge in each end capsule when floating, see :func:`mjcable.mjchain.make_planar`: the same
+  cable as the arms' plant, where it matters; here it stays at zero). With ball joints
   (``planar=False``) a floating cable pushed together buckles out of the plane as readily as in
   it (measured: up to 83 mm on bideform-tc2 under the planner, 0.13 m pushing the straight cable
   of bmdeform-tc1 together by 0.1 m); only ``on_table=True`` (gravity and a table) then keeps
@@ -154,11 +156,8 @@ class MujocoCablePlant:
             )
         except ValueError as exc:
             raise PlantFailure(f"cannot lay the chain along the initial shape: {exc}") from None
-        if planar:  # hinges about the plane normal (body z): the chain cannot leave the plane
-            for name in self.handles.joints:
-                joint = spec.joint(name)
-                joint.type = mujoco.mjtJoint.mjJNT_HINGE
-                joint.axis = [0.0, 0.0, 1.0]
+        if planar:  # hinges about the plane normal, pitch hinges at the ends
+            mjchain.make_planar(spec, self.handles, end_pitch=not on_table)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m, d = self.model, self.data

@@ -34,7 +34,10 @@ arms' physics contacts are off: the IK keeps them apart.
 
 Planarity. By default (``planar=True``) the chain's M - 1 ball joints are turned into hinges
 about the plane normal (same stiffness, damping and armature): the cable stays in its plane, as
-in the paper, and the physics is ~1.5x cheaper. With ``planar=False`` (mjchain's ball joints)
+in the paper, and the physics is ~1.5x cheaper. The two end capsules also get a pitch hinge
+(:func:`mjcable.mjchain.make_planar`), so that the arms' sub-millimetre tracking errors out of
+the plane tilt the chain instead of opening the weld (without them: 1.02 mm out of the plane
+on bmdeform-tc1; with them 0.12 mm). With ``planar=False`` (mjchain's ball joints)
 a floating cable held by real arms buckles out of the plane on several tasks (e.g. 128 mm on
 bideform-tc2 driven open loop, growing exponentially near the end of the path): that planar
 equilibrium is out-of-plane unstable, and the ideal-gripper plant only stays planar by exact
@@ -712,11 +715,8 @@ class MujocoIiwaPlant:
         except ValueError as exc:
             raise PlantFailure(f"cannot lay the chain along the initial shape: {exc}") from None
         self.planar = planar
-        if planar:  # hinges about the plane normal (body z): the chain cannot leave the plane
-            for name in self.handles.joints:
-                joint = spec.joint(name)
-                joint.type = mujoco.mjtJoint.mjJNT_HINGE
-                joint.axis = [0.0, 0.0, 1.0]
+        if planar:  # hinges about the plane normal, pitch hinges at the ends
+            mjchain.make_planar(spec, self.handles, end_pitch=not on_table)
         if on_table and self.friction == 0:  # frictionless support: one row per contact
             table.condim = 1
             for name in self.handles.bodies:
