@@ -69,15 +69,11 @@ def run_job(job: Job, out_dir: str, plots: bool = True) -> dict[str, Any]:
         config = RunConfig(model=job.model, planner=job.planner, **job.config)
         result = run_task(task, config)
         summary = result.summary
-        from mjcable.reachability import best_error
+        from mjcable.reachability import error_bounds
 
-        if task.expect_unreachable:
-            summary["best_reachable"] = best_error(task)
-        statics = result.statics
-        if statics is not None and (not task.plant.is_nominal or statics.n != task.cable.points):
-            # What a planner that knew the plant's statics (its stiffness scatter, its finer
-            # discretisation) could at best reach.
-            summary["oracle_best"] = best_error(task, statics)
+        # What a planner could at best reach: on its own model where the setup cannot reach
+        # the task, on the plant's own statics (scatter, finer discretisation) where they differ.
+        summary.update(error_bounds(task, result.statics))
         np.savez_compressed(
             folder / "log.npz", **result.log.arrays(), profiles=np.array(result.profiles)
         )

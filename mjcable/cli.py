@@ -265,10 +265,9 @@ def cmd_run(args) -> int:
         if recorder is not None:
             recorder.close()
     summary = result.summary
-    if task.expect_unreachable:
-        from mjcable.reachability import best_error
+    from mjcable.reachability import error_bounds
 
-        summary["best_reachable"] = best_error(task)
+    summary.update(error_bounds(task, result.statics))
     write_json_atomic(out / "result.json", summary)
     import numpy as np
 

@@ -102,6 +102,18 @@ def plant_statics(task: Task) -> ElasticaModel:
     )
 
 
+def error_bounds(task: Task, statics: ElasticaModel | None) -> dict:
+    """The bounds a run's result.json gets: ``best_reachable`` (a task its setup cannot reach:
+    the best on the planner's model) and ``oracle_best`` (a plant whose statics, `statics`,
+    differ from the planner's model: a mismatch, or a finer discretisation)."""
+    bounds = {}
+    if task.expect_unreachable:
+        bounds["best_reachable"] = best_error(task)
+    if statics is not None and (not task.plant.is_nominal or statics.n != task.cable.points):
+        bounds["oracle_best"] = best_error(task, statics)
+    return bounds
+
+
 def chain_statics(task: Task, segments: int = 20) -> ElasticaModel:
     """The quasi-static model of the MuJoCo chain with "paper" ends (the plants' default), the
     task's ``[plant]`` mismatch included: M capsules of L/M, one joint at each inner node, end

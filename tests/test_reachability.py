@@ -78,3 +78,24 @@ def test_shipped_tasks_are_what_taskgen_makes():
         assert np.abs(shipped.desired - task.desired).max() < 1e-9
         if task.setup != "UIDeform":
             assert check_model_gap(shipped) <= MAX_MODEL_GAP_MM
+
+
+def test_error_bounds_come_from_the_plants_own_statics():
+    from mjcable.plants import make_plant
+    from mjcable.reachability import error_bounds
+
+    task = load_task(TASKS / "bideform-tc4.toml")
+    # The planner's own model: nothing to bound.
+    assert error_bounds(task, make_plant("mass-spring", task).statics()) == {}
+    assert error_bounds(task, make_plant("mujoco", task, segments=9).statics()) == {}
+    # A finer chain, and a scattered cable: the best any poses give on that plant.
+    chain = error_bounds(task, make_plant("mujoco", task).statics())["oracle_best"]
+    assert chain["e_mean_mm"] == pytest.approx(best_error(task, chain_statics(task))["e_mean_mm"])
+    mismatched = task.with_plant(PlantMismatch(stiffness_scatter=0.3, seed=0))
+    scattered = error_bounds(mismatched, make_plant("mass-spring", mismatched).statics())
+    assert scattered["oracle_best"]["e_mean_mm"] > 0.3
+    # An unreachable task gets the planner-model bound as well.
+    ui = load_task(TASKS / "uideform-tc2.toml")
+    assert error_bounds(ui, None)["best_reachable"]["e_mean_mm"] > 5.0
+    # On a table the chain's statics depend on its friction history: no oracle.
+    assert make_plant("mujoco", task, on_table=True).statics() is None
