@@ -18,7 +18,7 @@ import sys
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +39,7 @@ class Job:
     planner: str
     mismatch: bool = False
     config: dict[str, Any] = field(default_factory=dict)  # RunConfig overrides
+    mismatch_seed: int = 0  # the scatter draw of DEFAULT_MISMATCH when `mismatch`
 
     @property
     def name(self) -> str:
@@ -65,7 +66,7 @@ def run_job(job: Job, out_dir: str, plots: bool = True) -> dict[str, Any]:
     try:
         task = load_task(job.task_path)
         if job.mismatch:
-            task = task.with_plant(DEFAULT_MISMATCH)
+            task = task.with_plant(replace(DEFAULT_MISMATCH, seed=job.mismatch_seed))
         config = RunConfig(model=job.model, planner=job.planner, **job.config)
         result = run_task(task, config)
         summary = result.summary

@@ -58,6 +58,25 @@ def _count(text: str) -> int:
     return value
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return value
+
+
+def _mismatch(args):
+    """The `[plant]` table of --mismatch, with --mismatch-seed's draw."""
+    from dataclasses import replace
+
+    from mjcable.batch import DEFAULT_MISMATCH
+
+    return replace(DEFAULT_MISMATCH, seed=args.mismatch_seed)
+
+
 def _names(allowed: list[str], what: str):
     def parse(text: str) -> list[str]:
         names = [n.strip() for n in text.split(",") if n.strip()]
@@ -85,6 +104,12 @@ def _key_value(text: str) -> tuple[str, Any]:
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--mismatch-seed",
+        type=_seed,
+        default=0,
+        help="seed of --mismatch's per-joint stiffness scatter (0)",
+    )
     p.add_argument(
         "--lam", type=_positive("lam"), help="Algorithm 1's lambda in m (default 0.5 l_s)"
     )
@@ -224,14 +249,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_run(args) -> int:
-    from mjcable.batch import DEFAULT_MISMATCH, write_json_atomic
+    from mjcable.batch import write_json_atomic
     from mjcable.plots import plot_run_error, plot_run_shapes
     from mjcable.runner import RunConfig, run_task
     from mjcable.task import load_task
 
     task = load_task(args.task)
     if args.mismatch:
-        task = task.with_plant(DEFAULT_MISMATCH)
+        task = task.with_plant(_mismatch(args))
     overrides = _config_overrides(args)
     _check_plant_options([args.model], overrides["plant_options"])
     config = RunConfig(model=args.model, planner=args.planner, **overrides)
@@ -315,7 +340,8 @@ def _jobs(args, models: list[str]) -> list:
                         options["plant_options"] = {
                             k: v for k, v in options["plant_options"].items() if k != "segments"
                         }
-                    jobs.append(Job(str(path), model, planner, mismatch, options))
+                    seed = args.mismatch_seed if mismatch else 0
+                    jobs.append(Job(str(path), model, planner, mismatch, options, seed))
     return jobs
 
 
@@ -365,6 +391,15 @@ def _batch(args, models: list[str], title: str, compare: bool) -> int:
             "that cable. The planner's own model needs no oracle.",
             "",
             oracle,
+        ]
+    if args.mismatch:
+        lines += [
+            "## Mismatched plant: how much the stiffness draw matters",
+            "",
+            "The oracle's best e_mean (mm) on the mass-spring cable with the same mismatch "
+            "and seeds 0-9 (each seed draws another per-joint scatter):",
+            "",
+            report.seed_table(sorted({j.task_path for j in jobs}), _mismatch(args)),
         ]
     lines += ["## Failures", "", report.failures_section(results), "## Figures", ""]
     lines += [f"![{name}]({name})" for name in figures]

@@ -15,12 +15,14 @@ fixed linear map of the model's points because its segments all have the same le
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from mjcable.geometry import poses_from_shape, resample_by_arclength
 from mjcable.metrics import shape_metrics
 from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
-from mjcable.task import Task
+from mjcable.task import PlantMismatch, Task
 
 
 def arclength_weights(n_model: int, n: int) -> np.ndarray:
@@ -112,6 +114,16 @@ def error_bounds(task: Task, statics: ElasticaModel | None) -> dict:
     if statics is not None and (not task.plant.is_nominal or statics.n != task.cable.points):
         bounds["oracle_best"] = best_error(task, statics)
     return bounds
+
+
+def oracle_over_seeds(task: Task, mismatch: PlantMismatch, seeds) -> np.ndarray:
+    """The oracle's best e_mean (mm) on the mass-spring cable for `mismatch` with each seed in
+    `seeds`: how much the one stiffness draw a run uses decides what is reachable at all."""
+    values = []
+    for seed in seeds:
+        drawn = task.with_plant(replace(mismatch, seed=int(seed)))
+        values.append(best_error(drawn, plant_statics(drawn))["e_mean_mm"])
+    return np.array(values)
 
 
 def chain_statics(task: Task, segments: int = 20) -> ElasticaModel:

@@ -179,6 +179,43 @@ def oracle_table(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def seed_table(task_paths: list[str], mismatch, seeds=range(10), tolerance_mm: float = 1.0) -> str:
+    """For each reachable task, the oracle's best e_mean on the mass-spring cable for the
+    mismatch with each of `seeds`: the runs use one draw, and the draw decides what any planner
+    can reach."""
+    from mjcable.reachability import oracle_over_seeds
+
+    seeds = list(seeds)
+    lines = [
+        f"| task | seed {mismatch.seed} (the runs') | min | median | max | "
+        f"seeds <= {tolerance_mm:g} mm |",
+        "|---|---|---|---|---|---|",
+    ]
+    every = np.ones(len(seeds), bool)
+    for path in sorted(task_paths):
+        task = load_task(path)
+        if task.expect_unreachable:
+            continue
+        v = oracle_over_seeds(task, mismatch, seeds)
+        if mismatch.seed in seeds:
+            ours = float(v[seeds.index(mismatch.seed)])
+        else:
+            ours = float(oracle_over_seeds(task, mismatch, [mismatch.seed])[0])
+        if task.setup != "UIDeform":
+            every &= v <= tolerance_mm
+        lines.append(
+            f"| {task.name} | {_f(ours)} | {_f(v.min())} | {_f(float(np.median(v)))} | "
+            f"{_f(v.max())} | {int((v <= tolerance_mm).sum())}/{len(seeds)} |"
+        )
+    good = [s for s, ok in zip(seeds, every, strict=True) if ok]
+    lines += [
+        "",
+        f"Seeds {seeds[0]}-{seeds[-1]} for which every BIDeform and BMDeform task is reachable "
+        f"to {tolerance_mm:g} mm: {', '.join(map(str, good)) or 'none'}.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def failures_section(results: list[dict[str, Any]]) -> str:
     failed = [r for r in results if not r.get("success")]
     if not failed:

@@ -130,6 +130,7 @@ def test_reproduce_writes_the_report(tmp_path):
         ["run", "tasks/bideform-tc1.toml", "--segments", "12"],
         ["run", "tasks/no-such-task.toml"],
         ["run", "tasks/bideform-tc1.toml", "--video", "x.mp4"],
+        ["run", "tasks/bideform-tc1.toml", "--mismatch", "--mismatch-seed", "-1"],
     ],
 )
 def test_bad_command_line_values_exit_2_with_one_line(args, tmp_path):
@@ -137,3 +138,19 @@ def test_bad_command_line_values_exit_2_with_one_line(args, tmp_path):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2, (out, err)
     assert err.strip().count("\n") == 0 and "Traceback" not in err, err
+
+
+def test_mismatch_seed_draws_another_scatter_and_reports_the_draws(tmp_path):
+    tasks = _tasks(tmp_path, ["bmdeform-tc5"])
+    proc = _cli(
+        "reproduce", "--tasks", str(tasks), "--out", str(tmp_path / "r"), "--planners",
+        "equilibrium", "--mismatch", "--mismatch-seed", "9", "--no-plots",
+    )  # fmt: skip
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    results = json.loads((tmp_path / "r" / "results.json").read_text())
+    mismatched = [r for r in results if r.get("mismatch")]
+    assert [r["plant_mismatch"]["seed"] for r in mismatched] == [9]
+    assert mismatched[0]["oracle_best"]["e_mean_mm"] <= mismatched[0]["e_mean_mm"] + 0.05
+    report = (tmp_path / "r" / "report.md").read_text()
+    assert "how much the stiffness draw matters" in report and "seed 9 (the runs')" in report

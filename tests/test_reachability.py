@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import TASKS
@@ -99,3 +101,17 @@ def test_error_bounds_come_from_the_plants_own_statics():
     assert error_bounds(ui, None)["best_reachable"]["e_mean_mm"] > 5.0
     # On a table the chain's statics depend on its friction history: no oracle.
     assert make_plant("mujoco", task, on_table=True).statics() is None
+
+
+def test_oracle_over_seeds_varies_with_the_draw_and_vanishes_without_scatter():
+    from mjcable.reachability import oracle_over_seeds
+    from mjcable.report import seed_table
+
+    task = load_task(TASKS / "bmdeform-tc5.toml")
+    uniform = PlantMismatch(bending_scale=1.5, natural_curvature=0.03, seed=0)
+    assert oracle_over_seeds(task, uniform, range(3)).max() < 1e-3  # changes no clamped shape
+    mismatch = replace(uniform, stiffness_scatter=0.3)
+    scattered = oracle_over_seeds(task, mismatch, range(3))
+    assert scattered.min() > 0.05 and np.ptp(scattered) > 0.05
+    table = seed_table([str(TASKS / "bmdeform-tc5.toml")], mismatch, range(3))
+    assert "| bmdeform-tc5 |" in table and "3/3" in table
