@@ -3,15 +3,16 @@
 - Each job runs in a worker process; a failed job (a crash included) is recorded with
   `success: false` and its `reason`, and the others go on.
 - Each job's outputs are written atomically (to a temporary name, then renamed) to
-  `OUT/runs/<task>__<model>__<planner>[__mismatch]/` the moment it finishes.
-- `resume=True` skips jobs whose `result.json` exists and was made with the same job key (jobs
-  that crashed are run again), so an interrupted batch (Ctrl-C, kill) picks up where it
-  stopped; the final tables equal an uninterrupted batch's because every number in them comes
-  from those per-job files.
+  `OUT/runs/<task>__<model>__<planner>[__mismatch[-seedS]]/` the moment it finishes.
+- `resume=True` skips jobs whose `result.json` exists and was made with the same job key (the
+  job and its task file's contents; jobs that crashed are run again), so an interrupted batch
+  (Ctrl-C, kill) picks up where it stopped; the final tables equal an uninterrupted batch's
+  because every number in them comes from those per-job files.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -32,6 +33,11 @@ DEFAULT_MISMATCH = PlantMismatch(
 )
 
 
+def mismatch_with_seed(seed: int) -> PlantMismatch:
+    """DEFAULT_MISMATCH with another scatter draw."""
+    return replace(DEFAULT_MISMATCH, seed=int(seed))
+
+
 @dataclass(frozen=True)
 class Job:
     task_path: str
@@ -44,10 +50,19 @@ class Job:
     @property
     def name(self) -> str:
         stem = Path(self.task_path).stem
-        return f"{stem}__{self.model}__{self.planner}" + ("__mismatch" if self.mismatch else "")
+        variant = ""
+        if self.mismatch:
+            variant = "__mismatch" + (f"-seed{self.mismatch_seed}" if self.mismatch_seed else "")
+        return f"{stem}__{self.model}__{self.planner}{variant}"
 
     def key(self) -> str:
-        return json.dumps(asdict(self), sort_keys=True, default=str)
+        """What a finished run must match to be resumed: the job and its task file's contents
+        (a regenerated task reruns)."""
+        try:
+            digest = hashlib.sha256(Path(self.task_path).read_bytes()).hexdigest()
+        except OSError:
+            digest = "missing"
+        return json.dumps({**asdict(self), "task_sha256": digest}, sort_keys=True, default=str)
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
@@ -66,7 +81,7 @@ def run_job(job: Job, out_dir: str, plots: bool = True) -> dict[str, Any]:
     try:
         task = load_task(job.task_path)
         if job.mismatch:
-            task = task.with_plant(replace(DEFAULT_MISMATCH, seed=job.mismatch_seed))
+            task = task.with_plant(mismatch_with_seed(job.mismatch_seed))
         config = RunConfig(model=job.model, planner=job.planner, **job.config)
         result = run_task(task, config)
         summary = result.summary

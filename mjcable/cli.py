@@ -65,13 +65,16 @@ _count = _whole_number(1)
 _seed = _whole_number(0)
 
 
+def _check_mismatch_seed(args) -> None:
+    if args.mismatch_seed != 0 and not args.mismatch:
+        raise ConfigError("--mismatch-seed: only with --mismatch")
+
+
 def _mismatch(args):
     """The `[plant]` table of --mismatch, with --mismatch-seed's draw."""
-    from dataclasses import replace
+    from mjcable.batch import mismatch_with_seed
 
-    from mjcable.batch import DEFAULT_MISMATCH
-
-    return replace(DEFAULT_MISMATCH, seed=args.mismatch_seed)
+    return mismatch_with_seed(args.mismatch_seed)
 
 
 def _names(allowed: list[str], what: str):
@@ -251,6 +254,7 @@ def cmd_run(args) -> int:
     from mjcable.runner import RunConfig, run_task
     from mjcable.task import load_task
 
+    _check_mismatch_seed(args)
     task = load_task(args.task)
     if args.mismatch:
         task = task.with_plant(_mismatch(args))
@@ -313,6 +317,7 @@ def _jobs(args, models: list[str]) -> list:
     from mjcable.batch import Job
     from mjcable.task import find_tasks, load_task
 
+    _check_mismatch_seed(args)
     paths = find_tasks(args.tasks)
     if not paths:
         raise ConfigError(
@@ -383,9 +388,11 @@ def _batch(args, models: list[str], title: str, compare: bool) -> int:
             "## Planners against the oracle's best",
             "",
             "e_mean in mm. The oracle knows the simulated cable's statics (a mismatched "
-            "plant's stiffness scatter; the MuJoCo chain's 20 capsules where the planner "
-            "assumes 10 points) and optimises the poses on them: no planner can do better on "
-            "that cable. The planner's own model needs no oracle.",
+            "plant's stiffness scatter; the MuJoCo chain's capsules where the planner assumes "
+            "N points) and optimises the poses on them, pulling the cable at most 1e-5 L "
+            "beyond its length: the best a planner can do on that cable without stretching "
+            "it, up to the local optimisation (a planner's path may end slightly below). The "
+            "planner's own model needs no oracle.",
             "",
             oracle,
         ]
@@ -394,7 +401,8 @@ def _batch(args, models: list[str], title: str, compare: bool) -> int:
             "## Mismatched plant: how much the stiffness draw matters",
             "",
             "The oracle's best e_mean (mm) on the mass-spring cable with the same mismatch "
-            "and seeds 0-9 (each seed draws another per-joint scatter):",
+            "and seeds 0-9 (each seed draws another per-joint scatter; a MuJoCo chain draws "
+            "one factor per chain joint from the same seed, so another pattern):",
             "",
             report.seed_table(sorted({j.task_path for j in jobs}), _mismatch(args)),
         ]

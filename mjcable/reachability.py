@@ -37,22 +37,42 @@ def arclength_weights(n_model: int, n: int) -> np.ndarray:
     return w
 
 
-class _Observed:
-    """A shape model seen through a fixed linear map of its points (identity if n matches)."""
+#: How far the oracle may pull a taut cable beyond its length, as a fraction of L: the
+#: `equilibrium` planner's own limit. The shape model's stiff end spring would otherwise let it
+#: "reach" a shape with the grippers 10 cm too far apart (seen on uideform-tc2), which no real
+#: cable (strain ~1e-6 at these forces) can follow.
+MAX_STRETCH_FRACTION = 1e-5
+#: Penalty weight on stretch beyond the limit, against the shape residual (both in metres).
+_STRETCH_WEIGHT = 1e4
 
-    def __init__(self, model: ElasticaModel, n: int):
+
+class _Observed:
+    """A shape model seen through a fixed linear map of its points (identity if n matches),
+    with the stretch limit as one more (penalty) residual."""
+
+    def __init__(self, model: ElasticaModel, n: int, length: float):
         self.model = model
         self.w = None if model.n == n else arclength_weights(model.n, n)
+        self.limit = MAX_STRETCH_FRACTION * length
 
     def points(self, eq) -> np.ndarray:
         return eq.points if self.w is None else self.w @ eq.points
 
+    def overstretch(self, eq) -> float:
+        """How far (m) the cable is pulled beyond the limit (0 within it)."""
+        return max(0.0, self.model.stretch(eq) - self.limit)
+
+    def residual(self, eq, desired: np.ndarray) -> np.ndarray:
+        shape = (self.points(eq) - desired).ravel()
+        return np.append(shape, _STRETCH_WEIGHT * self.overstretch(eq))
+
     def jacobian(self, eq) -> np.ndarray:
-        jac = self.model.jacobian(eq)
-        if self.w is None:
-            return jac
-        per_point = jac.reshape(self.model.n, 2, 6)
-        return np.einsum("ik,kdj->idj", self.w, per_point).reshape(-1, 6)
+        jac, dstretch = self.model.jacobian(eq, with_stretch=True)
+        if self.w is not None:
+            per_point = jac.reshape(self.model.n, 2, 6)
+            jac = np.einsum("ik,kdj->idj", self.w, per_point).reshape(-1, 6)
+        active = self.overstretch(eq) > 0.0
+        return np.vstack([jac, _STRETCH_WEIGHT * dstretch if active else np.zeros(6)])
 
     def from_points(self, poses, points) -> object:
         if self.w is not None:
@@ -63,10 +83,10 @@ class _Observed:
 def _descend(seen: _Observed, eq, desired, free, iterations=150):
     model = seen.model
     lam = 1e-3
-    err = float(np.sum((seen.points(eq) - desired) ** 2))
+    err = float(np.sum(seen.residual(eq, desired) ** 2))
     for _ in range(iterations):
         jac = seen.jacobian(eq)[:, free]
-        r = (seen.points(eq) - desired).ravel()
+        r = seen.residual(eq, desired)
         h = jac.T @ jac
         step_free = np.linalg.solve(h + lam * np.diag(np.diag(h) + 1e-12), -jac.T @ r)
         biggest = np.abs(step_free).max()
@@ -79,7 +99,7 @@ def _descend(seen: _Observed, eq, desired, free, iterations=150):
         except EquilibriumNotFound:
             lam *= 10.0
             continue
-        trial_err = float(np.sum((seen.points(trial) - desired) ** 2))
+        trial_err = float(np.sum(seen.residual(trial, desired) ** 2))
         if trial_err < err:
             improvement = err - trial_err
             eq, err, lam = trial, trial_err, max(lam / 3.0, 1e-9)
@@ -109,10 +129,16 @@ def error_bounds(task: Task, statics: ElasticaModel | None) -> dict:
     the best on the planner's model) and ``oracle_best`` (a plant whose statics, `statics`,
     differ from the planner's model: a mismatch, or a finer discretisation)."""
     bounds = {}
+    wanted = {}
     if task.expect_unreachable:
-        bounds["best_reachable"] = best_error(task)
+        wanted["best_reachable"] = None
     if statics is not None and (not task.plant.is_nominal or statics.n != task.cable.points):
-        bounds["oracle_best"] = best_error(task, statics)
+        wanted["oracle_best"] = statics
+    for key, model in wanted.items():
+        try:
+            bounds[key] = best_error(task, model)
+        except EquilibriumNotFound as exc:  # a bound is extra: never lose the run for it
+            bounds[key] = {"e_mean_mm": float("nan"), "reason": f"no equilibrium: {exc}"}
     return bounds
 
 
@@ -141,13 +167,25 @@ def chain_statics(task: Task, segments: int = 20) -> ElasticaModel:
     )
 
 
+def held_chain_statics(task: Task, params, *, planar: bool, on_table: bool) -> ElasticaModel | None:
+    """:func:`chain_statics` for a MuJoCo plant's chain (`params`, a
+    :class:`~mjcable.mjchain.ChainParams`), or None where that is not its statics: on a table
+    (friction makes them path-dependent), with ball joints (the cable may leave its plane),
+    with other than "paper" ends, or with fewer than 4 capsules (too few for the model)."""
+    if on_table or not planar or params.end_treatment != "paper" or params.segments < 4:
+        return None
+    return chain_statics(task, params.segments)
+
+
 def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
     """Best metrics (mm) one can reach on `task` with its setup's free coordinates, on `model`
     (default: the planner's nominal model; a model with other than N points is observed at N
-    points evenly spaced by arc length, as the MuJoCo plants measure their chain)."""
+    points evenly spaced by arc length, as the MuJoCo plants measure their chain), pulling the
+    cable no more than MAX_STRETCH_FRACTION * L beyond its length. A local optimum from a few
+    starts: a planner's path can end slightly below it."""
     if model is None:
         model = ElasticaModel(task.cable.points, task.cable.segment_length)
-    seen = _Observed(model, task.cable.points)
+    seen = _Observed(model, task.cable.points, task.cable.length)
     free = task.dof.ravel()
     g0 = poses_from_shape(task.initial)
     eq0 = seen.from_points(g0, task.initial)
@@ -177,8 +215,18 @@ def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
             eq = _descend(seen, eq, task.desired, free)
         except EquilibriumNotFound:
             continue
+        if seen.overstretch(eq) > 0.1 * seen.limit:  # the penalty could not bring it back
+            continue
         shape = seen.points(eq)
         metrics = shape_metrics(shape, task.desired)
         if best is None or metrics["e_mean_mm"] < best["e_mean_mm"]:
-            best = {**metrics, "poses": eq.poses.tolist(), "shape": shape.tolist()}
-    return best or {"e_mean_mm": float("nan"), "reason": "no equilibrium found"}
+            best = {
+                **metrics,
+                "poses": eq.poses.tolist(),
+                "shape": shape.tolist(),
+                "stretch_m": model.stretch(eq),
+            }
+    return best or {
+        "e_mean_mm": float("nan"),
+        "reason": "no equilibrium found within the stretch limit",
+    }

@@ -157,7 +157,7 @@ def paper_tables(results: list[dict[str, Any]], model: str, mismatch: bool) -> s
 
 
 def oracle_table(results: list[dict[str, Any]]) -> str:
-    """Each planner's e_mean beside the oracle's best: the best any poses give on the plant's
+    """Each planner's e_mean beside the oracle's best: the best poses found on the plant's
     own statics (its stiffness scatter, its discretisation), which only the oracle knows. One
     row per task, model and plant."""
     rows: dict[tuple, dict[str, dict[str, Any]]] = {}
@@ -187,7 +187,7 @@ def seed_table(task_paths: list[str], mismatch, seeds=range(10), tolerance_mm: f
 
     seeds = list(seeds)
     lines = [
-        f"| task | seed {mismatch.seed} (the runs') | min | median | max | "
+        f"| task | seed {mismatch.seed} (the mass-spring runs') | min | median | max | "
         f"seeds <= {tolerance_mm:g} mm |",
         "|---|---|---|---|---|---|",
     ]

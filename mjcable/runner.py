@@ -313,7 +313,10 @@ def run_task(
     }
     if hasattr(planner, "resyncs"):
         summary["planner_resyncs"] = planner.resyncs
-    statics = plant.statics() if hasattr(plant, "statics") else None
+    try:  # the plant's own statics, for the oracle; optional, and never worth the run
+        statics = plant.statics() if hasattr(plant, "statics") else None
+    except (ValueError, EquilibriumNotFound):
+        statics = None
     return RunResult(summary, profiles, final, log, task, statics)
 
 

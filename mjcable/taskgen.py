@@ -16,9 +16,9 @@ The tasks must test the planner, not the difference between the cable models: ev
 shape (an equilibrium of the 10-point model) must also be one the 20-capsule MuJoCo chain can
 take to within MAX_MODEL_GAP_MM (mean error, poses optimised on the chain's statics,
 :func:`mjcable.reachability.chain_statics`). The two discretisations disagree by about 2 mm per
-radian of the sharpest joint bend, so the poses keep every bend below about 0.35 rad (the first
-version of these cases bent up to 0.72 rad and left gaps of 0.9-1.7 mm, which no planner could
-close on the chain).
+radian of the sharpest joint bend, so the BIDeform poses keep every bend below about 0.35 rad
+(BMDeform, with its shorter segments, up to 0.43 rad; the first version of these cases bent up
+to 0.72 rad and left gaps of 0.9-1.7 mm, which no planner could close on the chain).
 
 Run `mjcable make-tasks --out tasks` to rewrite the files; they are deterministic.
 """

@@ -1,6 +1,7 @@
 <!--
   The viewer demo for models/scene.xml (which includes this file): a default cable of
-  20 capsules and hinges about the plane normal (mjcable.mjchain's chain for the tasks'
+  20 capsules, hinges about the plane normal and a pitch hinge in each end capsule
+  (mjcable.mjchain's chain for the tasks'
   0.70 m, 4 mm cable, planar as the plant's default, written out), held by two floating
   copies of models/gripper.xml welded to the arms' flanges, and the keyframe "hold":
   the arms' IK for the cable's end poses. (The
@@ -16,6 +17,7 @@
       <attach model="gripper" body="gripper" prefix="demo_grip1/"/>
       <body name="cable_b0" pos="0 0 0.1" quat="0 1 0 0" gravcomp="1">
         <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
+        <joint name="cable_b0_pitch" type="hinge" axis="0 1 0" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
         <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
         <body name="cable_b1" pos="0.035 0 0" gravcomp="1">
           <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
@@ -92,6 +94,7 @@
                                             <body name="cable_b19" pos="0.035 0 0" gravcomp="1">
                                               <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
                                               <joint name="cable_j19" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
+                                              <joint name="cable_b19_pitch" type="hinge" axis="0 1 0" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
                                               <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
                                               <site name="cable_tip" pos="0.035 0 0" size="0.002" group="4"/>
                                             </body>
@@ -126,6 +129,6 @@
     <weld name="cable_weld" body1="cable_b19" body2="demo_grip2" relpose="0.035 0 0.1 0 -1 -0 -0" solref="0.004 1"/>
   </equality>
   <keyframe>
-    <key name="hold" qpos="-0.523598599 1.23693431 0 1.87050104 0 0.633566733 -0.748530549 -0.523598599 1.23693431 0 1.87050104 0 0.633566733 0.749268844 0.04 -2.14003722e-17 0.86 0 0.93077648 0.365588763 0 0.0109842415 -0.146947541 -0.0419160935 -0.105524875 -0.0845027539 -0.063247278 -0.126996822 -0.0209737546 -0.169377394 8.8817842e-16 -0.169177637 -0.0211699391 -0.126792358 -0.0634410477 -0.0842990634 -0.105714197 -0.0419035154 -0.147792584 0.0109932194 0.66 -1.80915766e-17 0.86 2.87273797e-17 0.930641461 -0.365932331 -7.3059657e-17" ctrl="-0.523598599 1.23693431 0 1.87050104 0 0.633566733 -0.748530549 -0.523598599 1.23693431 0 1.87050104 0 0.633566733 0.749268844"/>
+    <key name="hold" qpos="-0.523598599 1.23693431 0 1.87050104 0 0.633566733 -0.748530549 -0.523598599 1.23693431 0 1.87050104 0 0.633566733 0.749268844 0.04 -2.14003722e-17 0.86 0 0.93077648 0.365588763 0 0 0.0109842415 -0.146947541 -0.0419160935 -0.105524875 -0.0845027539 -0.063247278 -0.126996822 -0.0209737546 -0.169377394 8.8817842e-16 -0.169177637 -0.0211699391 -0.126792358 -0.0634410477 -0.0842990634 -0.105714197 -0.0419035154 -0.147792584 0.0109932194 0 0.66 -1.80915766e-17 0.86 2.87273797e-17 0.930641461 -0.365932331 -7.3059657e-17" ctrl="-0.523598599 1.23693431 0 1.87050104 0 0.633566733 -0.748530549 -0.523598599 1.23693431 0 1.87050104 0 0.633566733 0.749268844"/>
   </keyframe>
 </mujoco>

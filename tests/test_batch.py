@@ -131,6 +131,7 @@ def test_reproduce_writes_the_report(tmp_path):
         ["run", "tasks/no-such-task.toml"],
         ["run", "tasks/bideform-tc1.toml", "--video", "x.mp4"],
         ["run", "tasks/bideform-tc1.toml", "--mismatch", "--mismatch-seed", "-1"],
+        ["run", "tasks/bideform-tc1.toml", "--mismatch-seed", "3"],
     ],
 )
 def test_bad_command_line_values_exit_2_with_one_line(args, tmp_path):
@@ -153,4 +154,18 @@ def test_mismatch_seed_draws_another_scatter_and_reports_the_draws(tmp_path):
     assert [r["plant_mismatch"]["seed"] for r in mismatched] == [9]
     assert mismatched[0]["oracle_best"]["e_mean_mm"] <= mismatched[0]["e_mean_mm"] + 0.05
     report = (tmp_path / "r" / "report.md").read_text()
-    assert "how much the stiffness draw matters" in report and "seed 9 (the runs')" in report
+    assert "how much the stiffness draw matters" in report
+    assert "seed 9 (the mass-spring runs')" in report
+
+
+def test_a_changed_task_file_is_not_resumed(tmp_path):
+    tasks = _tasks(tmp_path, ["bmdeform-tc5"])
+    job = Job(str(tasks / "bmdeform-tc5.toml"), "mass-spring", "paper", True, {}, 9)
+    assert job.name.endswith("__mismatch-seed9")
+    folder = tmp_path / "out" / "runs" / job.name
+    folder.mkdir(parents=True)
+    (folder / "result.json").write_text(json.dumps({"job_key": job.key(), "success": True}))
+    assert load_done(tmp_path / "out", job) is not None
+    path = tasks / "bmdeform-tc5.toml"
+    path.write_text(path.read_text().replace("Fig. 9 TC5", "Fig. 9 TC5 (edited)"))
+    assert load_done(tmp_path / "out", job) is None

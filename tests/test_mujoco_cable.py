@@ -488,31 +488,34 @@ def test_planar_chain_stays_in_plane_where_ball_joints_buckle_out_of_it():
     assert deviation[False] > 0.01
 
 
-@pytest.mark.parametrize("end_pitch", [False, True])
-def test_end_pitch_hinges_let_the_planar_chain_meet_a_gripper_out_of_its_plane(end_pitch):
-    """Gripper 2 0.5 mm above gripper 1's plane (an arm's tracking error): the planar chain is
-    rigid out of its plane, so without the end pitch hinges the weld stays open by about that
-    much; with them the chain tilts to meet the gripper and the weld closes to micrometres,
-    while the cable's in-plane shape is unchanged."""
+def _chain_to_a_raised_gripper(end_pitch: bool):
+    """A straight 0.5 m planar chain from gripper 1 to gripper 2 held 0.5 mm above gripper 1's
+    plane, 3 s without gravity: (weld gap, node positions)."""
     params = ChainParams(0.5, 0.004, 100e6, 0.02, segments=20)
     spec = mujoco.MjSpec()
     spec.option.timestep = 0.002
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.gravity = [0.0, 0.0, 0.0]
     g1 = spec.worldbody.add_body(name="g1")
-    spec.worldbody.add_body(name="g2", pos=[0.5, 0.0, 5e-4])  # the straight chain's tip + 0.5 mm z
+    spec.worldbody.add_body(name="g2", pos=[0.5, 0.0, 5e-4])  # the straight tip + 0.5 mm z
     handles = mjchain.add_chain(spec, g1, params, holder="g2")
     pitch = mjchain.make_planar(spec, handles, end_pitch=end_pitch)
     assert len(pitch) == (2 if end_pitch else 0)
     model = spec.compile()
     data = mujoco.MjData(model)
-    for _ in range(1500):  # 3 s
+    for _ in range(1500):
         mujoco.mj_step(model, data)
     gap, _ = mjchain.end_gap(model, data, handles)
-    if end_pitch:
-        assert gap < 2e-5
-    else:
-        assert gap > 2e-4
-    # Planar hinges: no node leaves the plane of gripper 1 by more than gripper 2's offset.
-    z = data.site_xpos[mjchain.node_site_ids(model, handles), 2]
-    assert np.abs(z).max() < 5.2e-4
+    return gap, data.site_xpos[mjchain.node_site_ids(model, handles)].copy()
+
+
+def test_end_pitch_hinges_let_the_planar_chain_meet_a_gripper_out_of_its_plane():
+    """Gripper 2 0.5 mm out of gripper 1's plane (an arm's tracking error): the planar chain is
+    rigid out of its plane, so without the end pitch hinges the weld stays open by that much
+    (measured 0.5 mm) and the tip stays in the plane; with them the chain tilts to meet the
+    gripper (weld closed to 0.3 um) and its in-plane shape is unchanged."""
+    rigid_gap, rigid = _chain_to_a_raised_gripper(end_pitch=False)
+    gap, tilted = _chain_to_a_raised_gripper(end_pitch=True)
+    assert rigid_gap > 4e-4 and abs(rigid[-1, 2]) < 1e-6
+    assert gap < 2e-5 and abs(tilted[-1, 2] - 5e-4) < 2e-5
+    assert np.abs(tilted[:, :2] - rigid[:, :2]).max() < 1e-5

@@ -65,10 +65,10 @@ def test_chain_statics_carries_the_plants_scatter():
 
 
 def test_shipped_tasks_are_what_taskgen_makes():
-    """`mjcable make-tasks` rebuilds tasks/ (to round-off), which includes its checks: every
-    desired shape away from a fold and, for BIDeform and BMDeform, within MAX_MODEL_GAP_MM of
-    a shape the 20-capsule chain can take."""
-    from mjcable.taskgen import MAX_MODEL_GAP_MM, check_model_gap, make_tasks
+    """`mjcable make-tasks` rebuilds tasks/ (to round-off), so the shipped files pass its checks:
+    every desired shape away from a fold and, for BIDeform and BMDeform, within
+    MAX_MODEL_GAP_MM of a shape the 20-capsule chain can take."""
+    from mjcable.taskgen import make_tasks
 
     made = make_tasks()
     assert len(made) == 18
@@ -78,8 +78,36 @@ def test_shipped_tasks_are_what_taskgen_makes():
         assert shipped.expect_unreachable == task.expect_unreachable
         assert np.abs(shipped.initial - task.initial).max() < 1e-9
         assert np.abs(shipped.desired - task.desired).max() < 1e-9
-        if task.setup != "UIDeform":
-            assert check_model_gap(shipped) <= MAX_MODEL_GAP_MM
+
+
+def test_check_model_gap_refuses_a_shape_the_chain_cannot_take():
+    from mjcable.taskgen import MAX_MODEL_GAP_MM, check_model_gap
+
+    task = load_task(TASKS / "bideform-tc4.toml")
+    assert check_model_gap(task) <= MAX_MODEL_GAP_MM
+    # The same shape made sharper: a zig-zag of +-0.3 rad on the chords, re-chained at l_s.
+    from mjcable.geometry import segment_angles
+
+    angles = segment_angles(task.desired) + 0.3 * (-1.0) ** np.arange(task.cable.points - 1)
+    l_s = task.cable.segment_length
+    steps = l_s * np.c_[np.cos(angles), np.sin(angles)]
+    sharp = np.vstack([task.desired[0], task.desired[0] + np.cumsum(steps, axis=0)])
+    with pytest.raises(RuntimeError, match="cannot take the desired shape"):
+        check_model_gap(replace(task, desired=sharp))
+
+
+def test_the_oracle_does_not_stretch_the_cable():
+    """uideform-tc2 with one arm: the shape model's stiff end spring would let an unconstrained
+    optimum pull the grippers 9 cm beyond the cable's length; the oracle keeps the stretch
+    within MAX_STRETCH_FRACTION * L (1e-5 L) and the error stays large."""
+    from mjcable.reachability import MAX_STRETCH_FRACTION
+
+    task = load_task(TASKS / "uideform-tc2.toml")
+    best = best_error(task)
+    assert best["stretch_m"] <= 1.1 * MAX_STRETCH_FRACTION * task.cable.length
+    poses = np.array(best["poses"])
+    assert np.linalg.norm(poses[1, :2] - poses[0, :2]) < task.cable.length
+    assert best["e_mean_mm"] > 20.0
 
 
 def test_error_bounds_come_from_the_plants_own_statics():

@@ -52,7 +52,7 @@ class Plant(Protocol):
 
     # Optional: ``statics() -> ElasticaModel | None``, the plant's own quasi-static model
     # (its stiffness scatter, its discretisation) where it has one. The batch uses it for the
-    # oracle: the best error any poses give on this plant, which no planner can beat.
+    # oracle: the best error poses give on this plant without stretching the cable.
 
 
 def checked_target(target: np.ndarray, duration: float) -> np.ndarray:

@@ -23,7 +23,7 @@ Choices made here
   hinge in each end capsule when floating, see :func:`mjcable.mjchain.make_planar`: the same
   cable as the arms' plant, where it matters; here it stays at zero). With ball joints
   (``planar=False``) a floating cable pushed together buckles out of the plane as readily as in
-  it (measured: up to 83 mm on bideform-tc2 under the planner, 0.13 m pushing the straight cable
+  it (measured: up to 105 mm on bideform-tc2 under the planner, 0.13 m pushing the straight cable
   of bmdeform-tc1 together by 0.1 m); only ``on_table=True`` (gravity and a table) then keeps
   it flat. The capsules have gravity compensation (``gravcomp = 1``) and no contacts; the largest
   out-of-plane node deviation is measured after every move. With ``on_table=True`` the cable
@@ -299,13 +299,13 @@ class MujocoCablePlant:
         self._check()
 
     def statics(self):
-        """The chain's quasi-static model (:func:`mjcable.reachability.chain_statics`), for "paper"
-        ends off the table; None otherwise (friction makes the statics path-dependent)."""
-        from mjcable.reachability import chain_statics
+        """The chain's quasi-static model, where it has one (:func:`mjcable.reachability.
+        held_chain_statics`)."""
+        from mjcable.reachability import held_chain_statics
 
-        if self.on_table or self.params.end_treatment != "paper":
-            return None
-        return chain_statics(self.task, self.params.segments)
+        return held_chain_statics(
+            self.task, self.params, planar=self.planar, on_table=self.on_table
+        )
 
     def diagnostics(self) -> dict[str, Any]:
         p = self.params

@@ -37,11 +37,10 @@ about the plane normal (same stiffness, damping and armature): the cable stays i
 in the paper, and the physics is ~1.5x cheaper. The two end capsules also get a pitch hinge
 (:func:`mjcable.mjchain.make_planar`), so that the arms' sub-millimetre tracking errors out of
 the plane tilt the chain instead of opening the weld (without them: 1.02 mm out of the plane
-on bmdeform-tc1; with them 0.12 mm). With ``planar=False`` (mjchain's ball joints)
-a floating cable held by real arms buckles out of the plane on several tasks (e.g. 128 mm on
-bideform-tc2 driven open loop, growing exponentially near the end of the path): that planar
-equilibrium is out-of-plane unstable, and the ideal-gripper plant only stays planar by exact
-symmetry (a 1e-4 rad pitch of one of its grippers gives 27 mm). ``on_table=True`` supports
+on bmdeform-tc1; with them 0.12 mm). With ``planar=False`` (mjchain's ball joints) a
+floating cable pushed together buckles out of the plane as readily as in it: the planar
+equilibrium is out-of-plane unstable (with ideal grippers, 5 of the 12 BIDeform/BMDeform tasks
+left the plane by 20-105 mm under the planner; see the README). ``on_table=True`` supports
 such a cable physically, at ~3-7x the cost per step (contacts). ``max_plane_deviation_m``
 in :meth:`diagnostics` reports the excursion.
 """
@@ -845,13 +844,13 @@ class MujocoIiwaPlant:
         self._check_health()
 
     def statics(self):
-        """The chain's quasi-static model (:func:`mjcable.reachability.chain_statics`), for "paper"
-        ends off the table; None otherwise (friction makes the statics path-dependent)."""
-        from mjcable.reachability import chain_statics
+        """The chain's quasi-static model, where it has one (:func:`mjcable.reachability.
+        held_chain_statics`)."""
+        from mjcable.reachability import held_chain_statics
 
-        if self.on_table or self.params.end_treatment != "paper":
-            return None
-        return chain_statics(self.task, self.params.segments)
+        return held_chain_statics(
+            self.task, self.params, planar=self.planar, on_table=self.on_table
+        )
 
     def diagnostics(self) -> dict[str, Any]:
         """Plain-data health figures, sampled after every IK step: the largest out-of-plane
@@ -1094,7 +1093,8 @@ def demo_xml() -> str:
     lines = [
         "<!--",
         "  The viewer demo for models/scene.xml (which includes this file): a default cable of",
-        "  20 capsules and hinges about the plane normal (mjcable.mjchain's chain for the tasks'",
+        "  20 capsules, hinges about the plane normal and a pitch hinge in each end capsule",
+        "  (mjcable.mjchain's chain for the tasks'",
         "  0.70 m, 4 mm cable, planar as the plant's default, written out), held by two floating",
         '  copies of models/gripper.xml welded to the arms\' flanges, and the keyframe "hold":',
         "  the arms' IK for the cable's end poses. (The",
@@ -1136,6 +1136,12 @@ def demo_xml() -> str:
             lines.append(
                 f'{depth}  <joint name="cable_j{k}" type="hinge" axis="0 0 1" '
                 f'stiffness="{float(stiffness[k - 1]):.9g}" damping="{float(damping[k - 1]):.9g}" '
+                f'armature="{armature:.9g}"/>'
+            )
+        if k in (0, len(lengths) - 1):  # mjchain.make_planar's end pitch hinges
+            lines.append(
+                f'{depth}  <joint name="cable_b{k}_pitch" type="hinge" axis="0 1 0" '
+                f'stiffness="{float(stiffness[0]):.9g}" damping="{float(damping[0]):.9g}" '
                 f'armature="{armature:.9g}"/>'
             )
         lines.append(
