@@ -36,8 +36,10 @@ Choices made here
 - The cable starts at rest in ``task.initial`` (laid by :func:`mjcable.mjchain.layout_angles`)
   and is not relaxed first. Task shapes are equilibria of the paper's N-point model; the chain
   holds them to micrometres only when it *is* that model (``segments = N - 1``, "paper" ends,
-  any law). A finer chain is a better rod: with 20 segments it settles ~1 cm from the 10-point
-  shapes (their discretisation error), so it starts moving on the first step.
+  any law). A finer chain is a better rod: with 20 segments it settles 1.8-11 mm from the
+  10-point shapes at the same poses (their discretisation error; ``mjcable validate``, case
+  8), so it starts moving on the first step; with other poses it can take every BIDeform and
+  BMDeform desired shape to within 0.7 mm (:mod:`mjcable.taskgen` checks it).
 - Plant mismatch: ``joint_factors`` and ``natural_curvature`` of the task's ``[plant]`` act per
   chain joint (see :meth:`~mjcable.mjchain.ChainParams.from_task`). A uniform rest curvature or
   stiffness scale changes the clamps' moments but no clamped equilibrium shape; only the scatter
