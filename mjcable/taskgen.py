@@ -25,7 +25,7 @@ Run `mjcable make-tasks --out tasks` to rewrite the files; they are deterministi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -229,14 +229,7 @@ def _task(name, setup, description, cable, initial, desired, unreachable) -> Tas
         "name": name,
         "setup": setup,
         "description": description,
-        "cable": {
-            "length": cable.length,
-            "points": cable.points,
-            "diameter": cable.diameter,
-            "youngs_modulus": cable.youngs_modulus,
-            "damping": cable.damping,
-            "linear_density": cable.linear_density,
-        },
+        "cable": asdict(cable),  # the field names are the schema's
         "shape": {"initial": initial.tolist(), "desired": desired.tolist()},
     }
     if unreachable:

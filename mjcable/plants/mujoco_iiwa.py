@@ -1023,9 +1023,12 @@ def _check_options(segments, ik_rate, timestep, on_table, unreachable_mm, grace_
 def demo_task() -> Task:
     """The demo's cable: the tasks' 0.70 m cable along a circular arc between (0.04, 0) and
     (0.66, 0), bulging towards +y."""
-    from mjcable.task import task_from_dict
+    from dataclasses import asdict
 
-    length, chord, n = 0.70, 0.62, 10
+    from mjcable.task import task_from_dict
+    from mjcable.taskgen import CABLE_70
+
+    length, n, chord = CABLE_70.length, CABLE_70.points, 0.62
     # Arc of length L and chord c: c = 2 R sin(L / 2R); solve for R by bisection.
     lo, hi = chord / 2.0, 100.0
     for _ in range(200):
@@ -1042,14 +1045,7 @@ def demo_task() -> Task:
         {
             "name": "demo",
             "setup": "BMDeform",
-            "cable": {
-                "length": length,
-                "points": n,
-                "diameter": 0.004,
-                "youngs_modulus": 100e6,
-                "damping": 25.0,
-                "linear_density": 0.02,
-            },
+            "cable": asdict(CABLE_70),
             "shape": {"initial": rows, "desired": rows},
         },
         "<demo>",
