@@ -487,9 +487,9 @@ def make_planar(
 
     Out of the plane the chain is then rigid, and held at both ends (rigidly at end 1, by the
     weld at end 2) it closes a stiff loop between the grippers: a 0.3 mm height difference
-    between two arms' tool points, or a 1.6 mrad pitch of one, has to go into the weld (seen:
-    the tip 1.02 mm out of the plane, the weld open by 1.3 mm, and stiffer arm servos made it
-    worse). So the end capsules also get a pitch hinge each (about body y, the joint stiffness
+    between two arms' tool points, or a 1.6 mrad pitch of one, has to go into the weld (seen on
+    bmdeform-tc1 with the arms: the tip 1.02 mm out of the plane, the weld open by 1.3 mm). So
+    the end capsules also get a pitch hinge each (about body y, the joint stiffness
     of the chain's first joint): the chain tilts as a near-rigid body to meet both grippers, a
     mechanism with no buckling mode (the chain between the two pitch hinges stays rigid out of
     the plane). With ideal grippers these hinges stay at zero. `end_pitch=False` leaves them

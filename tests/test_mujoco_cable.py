@@ -511,9 +511,9 @@ def _chain_to_a_raised_gripper(end_pitch: bool):
 
 def test_end_pitch_hinges_let_the_planar_chain_meet_a_gripper_out_of_its_plane():
     """Gripper 2 0.5 mm out of gripper 1's plane (an arm's tracking error): the planar chain is
-    rigid out of its plane, so without the end pitch hinges the weld stays open by that much
-    (measured 0.5 mm) and the tip stays in the plane; with them the chain tilts to meet the
-    gripper (weld closed to 0.3 um) and its in-plane shape is unchanged."""
+    rigid out of its plane, so without the end pitch hinges the weld stays open by about that
+    much (> 0.4 mm) and the tip stays in the plane; with them the chain tilts to meet the gripper
+    (weld < 0.02 mm) and its in-plane shape is unchanged."""
     rigid_gap, rigid = _chain_to_a_raised_gripper(end_pitch=False)
     gap, tilted = _chain_to_a_raised_gripper(end_pitch=True)
     assert rigid_gap > 4e-4 and abs(rigid[-1, 2]) < 1e-6

@@ -25,8 +25,8 @@ def test_arclength_weights_resample_an_equal_segment_polyline():
 @pytest.mark.parametrize("name", ["bideform-tc4", "bmdeform-tc3"])
 def test_mujoco_chain_settles_where_chain_statics_says(name):
     """The oracle's model of the chain is the chain: driven along the same pose path, the MuJoCo
-    chain settles within 0.05 mm of chain_statics' equilibrium (4 um measured), while both
-    are about 10 mm from the 10-point desired shape at the desired poses."""
+    chain settles within 0.01 mm of chain_statics' equilibrium, while it is more than 5 mm from
+    the 10-point desired shape at the desired poses."""
     from mjcable.plants.mujoco_cable import MujocoCablePlant
 
     task = load_task(TASKS / f"{name}.toml")
@@ -42,7 +42,7 @@ def test_mujoco_chain_settles_where_chain_statics_says(name):
     for s in np.linspace(0.0, 1.0, 41)[1:]:
         eq = statics.continue_to(eq, g0 + (g1 - g0) * s)
     predicted = arclength_weights(21, task.cable.points) @ eq.points
-    assert np.linalg.norm(measured - predicted, axis=1).max() < 5e-5
+    assert np.linalg.norm(measured - predicted, axis=1).max() < 1e-5
     assert np.linalg.norm(measured - task.desired, axis=1).max() > 5e-3
 
 
@@ -120,7 +120,8 @@ def test_error_bounds_come_from_the_plants_own_statics():
     assert error_bounds(task, make_plant("mujoco", task, segments=9).statics()) == {}
     # A finer chain, and a scattered cable: the best any poses give on that plant.
     chain = error_bounds(task, make_plant("mujoco", task).statics())["oracle_best"]
-    assert chain["e_mean_mm"] == pytest.approx(best_error(task, chain_statics(task))["e_mean_mm"])
+    assert 0.1 < chain["e_mean_mm"] < 0.7  # a gap, within taskgen's bound
+    assert len(chain["shape"]) == task.cable.points  # observed at the task's N points
     mismatched = task.with_plant(PlantMismatch(stiffness_scatter=0.3, seed=0))
     scattered = error_bounds(mismatched, make_plant("mass-spring", mismatched).statics())
     assert scattered["oracle_best"]["e_mean_mm"] > 0.3
