@@ -3,8 +3,9 @@
 One run:
 1. Build the plant from the task (it holds the initial shape), let it settle for
    `initial_settle_s` at the initial poses (a mismatched cable relaxes to its own rest shape).
-2. Cut the task into intermediate profiles with Algorithm 1 (:mod:`mjcable.path`), from the
-   task's initial to its desired shape.
+2. Reset the planner on the measured shape and take its intermediate profiles
+   (:meth:`~mjcable.planners.base.Planner.profiles`: Algorithm 1, :mod:`mjcable.path`, from the
+   task's initial to its desired shape, unless the planner plans its own path).
 3. Every control period dt: measure, ask the planner for the next poses, check they honour the
    setup's fixed coordinates and |dg| <= eta dt, and move the plant there over dt.
 4. A stage ends when the mean point error to its profile is below `stage_tol_mm` (the last
@@ -36,7 +37,6 @@ from mjcable import __version__
 from mjcable.errors import ConfigError, RunFailure
 from mjcable.geometry import poses_from_shape
 from mjcable.metrics import point_errors, shape_metrics
-from mjcable.path import generate_path
 from mjcable.planners import DEFAULT_ETA, PlannerContext, make_planner
 from mjcable.plants import make_plant
 from mjcable.shape_model import EquilibriumNotFound
@@ -177,7 +177,7 @@ def run_task(
     config.validate()
     wall0 = time.perf_counter()
     l_s = task.cable.segment_length
-    profiles = generate_path(task.initial, task.desired, l_s, config.lam)
+    profiles: list[np.ndarray] = [task.desired]  # until the planner has made its own
     log = RunLog()
     context = PlannerContext.from_task(task, eta=np.asarray(config.eta, float), dt=config.dt)
     planner = make_planner(config.planner, context, **config.planner_options)
@@ -224,6 +224,7 @@ def run_task(
         if config.initial_settle_s > 0:
             shape = move(commanded, config.initial_settle_s, profiles[0])
         planner.reset(shape, commanded)
+        profiles = planner.profiles(task.initial, task.desired, l_s, config.lam)
         stall = _Stall(config.stall_window_s, config.stall_fraction, np.asarray(config.eta))
         for k, profile in enumerate(profiles):
             last = k == len(profiles) - 1
@@ -311,8 +312,7 @@ def run_task(
         "source": task.source,
         "mjcable_version": __version__,
     }
-    if hasattr(planner, "resyncs"):
-        summary["planner_resyncs"] = planner.resyncs
+    summary.update(_plain(planner.diagnostics()))
     try:  # the plant's own statics, for the oracle; optional, and never worth the run
         statics = plant.statics() if hasattr(plant, "statics") else None
     except (ValueError, EquilibriumNotFound):

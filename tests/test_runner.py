@@ -11,6 +11,7 @@ from conftest import TASKS
 from mjcable import planners, plants
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.metrics import shape_metrics
+from mjcable.planners.base import Planner
 from mjcable.runner import RunConfig, run_task
 from mjcable.task import load_task
 
@@ -49,11 +50,8 @@ class BreakingPlant(QuasiStaticPlant):
             raise PlantFailure("unreachable: end 2 target out of the arm's reach")
 
 
-class NanPlanner:
+class NanPlanner(Planner):
     def __init__(self, context):
-        pass
-
-    def reset(self, measured, poses):
         pass
 
     def plan(self, measured, poses, profile):

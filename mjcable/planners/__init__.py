@@ -7,19 +7,20 @@ measured points (N, 2), the poses it commanded last (2, 3) and the current inter
 (N, 2); the planner returns the next poses, with every coordinate within eta * dt of the last
 and the setup's fixed coordinates unchanged (the runner checks both).
 
-To add a planner, write one module with a class following :class:`Planner` and add one line to
-:data:`PLANNERS`.
+To add a planner, write one module with a subclass of :class:`~mjcable.planners.base.Planner`
+(its optional hooks have defaults) and add one line to :data:`PLANNERS`.
 """
 
 from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from mjcable.errors import ConfigError
+from mjcable.planners.base import Planner
 from mjcable.task import Task
 
 PLANNERS: dict[str, str] = {
@@ -51,14 +52,6 @@ class PlannerContext:
     def step_bound(self) -> np.ndarray:
         """(2, 3) largest |dg| per control step: eta * dt, zero where the setup fixes it."""
         return np.where(self.dof, np.asarray(self.eta).reshape(2, 3) * self.dt, 0.0)
-
-
-class Planner(Protocol):
-    def reset(self, measured: np.ndarray, poses: np.ndarray) -> None:
-        """Start a run from this measured shape and these commanded poses."""
-
-    def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
-        """The next commanded poses (2, 3)."""
 
 
 def planner_names() -> list[str]:

@@ -30,10 +30,11 @@ import numpy as np
 
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext, bounded_step
+from mjcable.planners.base import Planner
 from mjcable.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 
 
-class EquilibriumPlanner:
+class EquilibriumPlanner(Planner):
     def __init__(
         self,
         context: PlannerContext,
@@ -64,6 +65,9 @@ class EquilibriumPlanner:
     def reset(self, measured: np.ndarray, poses: np.ndarray) -> None:
         self.eq = self.model.solve_from_points(poses, measured)
         self.resyncs = 0
+
+    def diagnostics(self) -> dict:
+        return {"planner_resyncs": self.resyncs}
 
     def _track(self, measured: np.ndarray, poses: np.ndarray) -> Equilibrium:
         """The model's equilibrium at the commanded poses, on the measured cable's branch."""

@@ -17,16 +17,14 @@ import numpy as np
 
 from mjcable.geometry import clamped_points
 from mjcable.planners import PlannerContext, bounded_step
+from mjcable.planners.base import Planner
 
 
-class PaperPlanner:
+class PaperPlanner(Planner):
     def __init__(self, context: PlannerContext, *, iterations: int = 2, reg: float = 1e-12):
         self.context = context
         self.iterations = iterations
         self.reg = reg
-
-    def reset(self, measured: np.ndarray, poses: np.ndarray) -> None:
-        pass
 
     def _residual(self, g: np.ndarray, measured: np.ndarray, profile: np.ndarray):
         """Residuals (12 + 2,) and their Jacobian (14, 6) in the pose coordinates."""
