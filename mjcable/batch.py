@@ -1,9 +1,11 @@
-"""Batches of runs (`reproduce`, `compare`): one job per task x model x planner.
+"""Batches of runs (`reproduce`, `compare`, `benchmark`): one job per task x model x planner.
 
-- Each job runs in a worker process; a failed job (a crash included) is recorded with
+- Each job runs in a worker (a local process, or a Ray task on a cluster) that reads nothing but
+  the task text it is given and writes nothing; a failed job (a crash included) comes back with
   `success: false` and its `reason`, and the others go on.
-- Each job's outputs are written atomically (to a temporary name, then renamed) to
-  `OUT/runs/<task>__<model>__<planner>[__mismatch[-seedS]]/` the moment it finishes.
+- The driver writes each job's folder `OUT/runs/<task>__<model>__<planner>[__mismatch[-seedS]]/`
+  the moment the job comes back, every file atomically and `result.json` last
+  (:func:`mjcable.pipeline.store`), the same way for every engine.
 - `resume=True` skips jobs whose `result.json` exists and was made with the same job key (the
   job and its task file's contents; jobs that crashed are run again), so an interrupted batch
   (Ctrl-C, kill) picks up where it stopped; the final tables equal an uninterrupted batch's
@@ -14,7 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import sys
 import time
 import traceback
@@ -23,9 +24,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from mjcable.task import PlantMismatch, load_task
+from mjcable.task import PlantMismatch
 
 #: The `[plant]` table used by `--mismatch` (issue 2's example).
 DEFAULT_MISMATCH = PlantMismatch(
@@ -65,40 +64,31 @@ class Job:
         return json.dumps({**asdict(self), "task_sha256": digest}, sort_keys=True, default=str)
 
 
-def write_json_atomic(path: Path, data: Any) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=2, allow_nan=True))
-    os.replace(tmp, path)
+def read_task_text(job: Job) -> str:
+    """The task file's text, read by the driver so that a worker on another machine needs no
+    copy of the task folder."""
+    return Path(job.task_path).read_text(encoding="utf-8")
 
 
-def run_job(job: Job, out_dir: str, plots: bool = True) -> dict[str, Any]:
-    """Run one job and write its folder. Never raises: a crash becomes a failed result."""
-    from mjcable.runner import RunConfig, run_task
+def compute_job(
+    job: Job, task_text: str, plots: bool = True, oracle: bool = False
+) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """Run one job; returns its summary and the bytes of its other files. Writes nothing (the
+    driver does, as results arrive) and never raises: a crash becomes a failed result."""
+    from mjcable.pipeline import artifacts, execute
+    from mjcable.runner import RunConfig
+    from mjcable.task import load_task_text
 
-    folder = Path(out_dir) / "runs" / job.name
-    folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    files: dict[str, bytes] = {}
     try:
-        task = load_task(job.task_path)
+        task = load_task_text(task_text, job.task_path)
         if job.mismatch:
             task = task.with_plant(mismatch_with_seed(job.mismatch_seed))
         config = RunConfig(model=job.model, planner=job.planner, **job.config)
-        result = run_task(task, config)
+        result = execute(task, config, oracle=oracle)
         summary = result.summary
-        from mjcable.reachability import error_bounds
-
-        # What a planner could at best reach: on its own model where the setup cannot reach
-        # the task, on the plant's own statics (scatter, finer discretisation) where they differ.
-        summary.update(error_bounds(task, result.statics))
-        np.savez_compressed(
-            folder / "log.npz", **result.log.arrays(), profiles=np.array(result.profiles)
-        )
-        if plots:
-            from mjcable.plots import plot_run_error, plot_run_shapes
-
-            title = f"{task.name} - {job.model} - {job.planner}"
-            plot_run_shapes(folder / "shapes.png", task, result.profiles, result.final_shape, title)
-            plot_run_error(folder / "error.png", result.log.arrays(), title)
+        files = artifacts(result, f"{task.name} - {job.model} - {job.planner}", plots)
     except Exception as exc:  # a crash in one job must not stop the batch
         summary = {
             "task": Path(job.task_path).stem,
@@ -111,7 +101,19 @@ def run_job(job: Job, out_dir: str, plots: bool = True) -> dict[str, Any]:
         }
     summary["mismatch"] = job.mismatch
     summary["job_key"] = job.key()
-    write_json_atomic(folder / "result.json", summary)
+    return summary, files
+
+
+def store_job(out_dir: Path, job: Job, summary: dict[str, Any], files: dict[str, bytes]) -> None:
+    from mjcable.pipeline import store
+
+    store(Path(out_dir) / "runs" / job.name, summary, files)
+
+
+def run_job(job: Job, out_dir: str, plots: bool = True) -> dict[str, Any]:
+    """Run one job and write its folder (in this process)."""
+    summary, files = compute_job(job, read_task_text(job), plots)
+    store_job(Path(out_dir), job, summary, files)
     return summary
 
 
@@ -129,29 +131,65 @@ def load_done(out_dir: Path, job: Job) -> dict[str, Any] | None:
     return data
 
 
-class Progress:
-    """A one-line text progress bar on stderr (plain lines when stderr is not a terminal)."""
+def _progress(total: int, done: int, quiet: bool):
+    """A tqdm bar on stderr (plain lines when stderr is not a terminal)."""
+    from tqdm import tqdm
 
-    def __init__(self, total: int, stream=sys.stderr):
-        self.total, self.done, self.stream = total, 0, stream
-        self.start = time.perf_counter()
-        self.tty = hasattr(stream, "isatty") and stream.isatty()
+    return tqdm(
+        total=total,
+        initial=done,
+        disable=quiet,
+        file=sys.stderr,
+        unit="run",
+        dynamic_ncols=True,
+        mininterval=0.0 if not sys.stderr.isatty() else 0.1,
+    )
 
-    def update(self, label: str) -> None:
-        self.done += 1
-        elapsed = time.perf_counter() - self.start
-        eta = elapsed / self.done * (self.total - self.done)
-        width = 24
-        filled = int(width * self.done / max(1, self.total))
-        bar = "#" * filled + "-" * (width - filled)
-        line = f"[{bar}] {self.done}/{self.total} {elapsed:5.0f}s eta {eta:4.0f}s  {label}"
-        if self.tty:
-            self.stream.write("\r\033[K" + line)
-            if self.done == self.total:
-                self.stream.write("\n")
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
+
+def _label(summary: dict[str, Any]) -> str:
+    state = "ok" if summary.get("success") else "FAILED"
+    err = summary.get("e_mean_mm")
+    err_text = f" e_mean {err:.3f} mm" if isinstance(err, float) else ""
+    who = f"{summary.get('task')} {summary.get('model')} {summary.get('planner')}"
+    return f"{who}: {state}{err_text}"
+
+
+def _died(job: Job, exc: BaseException) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """The summary of a job whose worker process died (every retry of it)."""
+    summary = {
+        "task": Path(job.task_path).stem,
+        "model": job.model,
+        "planner": job.planner,
+        "success": False,
+        "reason": f"worker died: {type(exc).__name__}: {exc}",
+        "mismatch": job.mismatch,
+        "job_key": job.key(),
+    }
+    return summary, {}
+
+
+def _run_local(jobs, todo, texts, workers, plots, oracle):
+    """Yield (index, summary, files) as jobs finish, in worker processes (or inline)."""
+    if workers <= 1:
+        for i in todo:
+            yield (i, *compute_job(jobs[i], texts[i], plots, oracle))
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = {pool.submit(compute_job, jobs[i], texts[i], plots, oracle): i for i in todo}
+        try:
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    i = pending.pop(fut)
+                    try:
+                        yield (i, *fut.result())
+                    except Exception as exc:  # the worker process itself died
+                        yield (i, *_died(jobs[i], exc))
+        except BaseException:
+            for fut in pending:
+                fut.cancel()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
 
 
 def run_batch(
@@ -162,8 +200,13 @@ def run_batch(
     resume: bool = False,
     plots: bool = True,
     quiet: bool = False,
+    engine: str = "local",
+    address: str | None = None,
+    oracle: bool = False,
 ) -> list[dict[str, Any]]:
-    """Run the jobs, `workers` at a time; returns their summaries in job order."""
+    """Run the jobs on `engine` ("local": `workers` processes; "ray": a Ray cluster, see
+    :mod:`mjcable.ray_engine`) and write each job's folder as it finishes; returns the summaries
+    in job order. With `oracle`, every run gets the oracle's best on its plant."""
     out_dir.mkdir(parents=True, exist_ok=True)
     results: dict[int, dict[str, Any]] = {}
     todo = []
@@ -173,52 +216,19 @@ def run_batch(
             results[i] = done
         else:
             todo.append(i)
-    progress = Progress(len(jobs)) if not quiet else None
-    if progress is not None:
-        progress.done = len(results)
-        if results:
-            sys.stderr.write(f"resuming: {len(results)} of {len(jobs)} jobs already done\n")
+    if results and not quiet:
+        sys.stderr.write(f"resuming: {len(results)} of {len(jobs)} jobs already done\n")
+    texts = {i: read_task_text(jobs[i]) for i in todo}
+    if engine == "ray":
+        from mjcable.ray_engine import run_on_ray
 
-    def label(summary: dict[str, Any]) -> str:
-        state = "ok" if summary.get("success") else "FAILED"
-        err = summary.get("e_mean_mm")
-        err_text = f" e_mean {err:.3f} mm" if isinstance(err, float) else ""
-        who = f"{summary.get('task')} {summary.get('model')} {summary.get('planner')}"
-        return f"{who}: {state}{err_text}"
-
-    if workers <= 1:
-        for i in todo:
-            results[i] = run_job(jobs[i], str(out_dir), plots)
-            if progress:
-                progress.update(label(results[i]))
+        stream = run_on_ray(jobs, todo, texts, plots, oracle, address=address, workers=workers)
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            pending = {pool.submit(run_job, jobs[i], str(out_dir), plots): i for i in todo}
-            try:
-                while pending:
-                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        i = pending.pop(fut)
-                        try:
-                            results[i] = fut.result()
-                        except Exception as exc:  # the worker process itself died
-                            results[i] = {
-                                "task": Path(jobs[i].task_path).stem,
-                                "model": jobs[i].model,
-                                "planner": jobs[i].planner,
-                                "success": False,
-                                "reason": f"worker died: {type(exc).__name__}: {exc}",
-                                "mismatch": jobs[i].mismatch,
-                                "job_key": jobs[i].key(),
-                            }
-                            folder = out_dir / "runs" / jobs[i].name
-                            folder.mkdir(parents=True, exist_ok=True)
-                            write_json_atomic(folder / "result.json", results[i])
-                        if progress:
-                            progress.update(label(results[i]))
-            except KeyboardInterrupt:
-                for fut in pending:
-                    fut.cancel()
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+        stream = _run_local(jobs, todo, texts, workers, plots, oracle)
+    with _progress(len(jobs), len(results), quiet) as bar:
+        for i, summary, files in stream:
+            store_job(out_dir, jobs[i], summary, files)
+            results[i] = summary
+            bar.set_postfix_str(_label(summary), refresh=False)
+            bar.update(1)
     return [results[i] for i in range(len(jobs))]

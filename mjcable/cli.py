@@ -249,9 +249,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_run(args) -> int:
-    from mjcable.batch import write_json_atomic
-    from mjcable.plots import plot_run_error, plot_run_shapes
-    from mjcable.runner import RunConfig, run_task
+    from mjcable.outputs import prepare_output_dir
+    from mjcable.pipeline import artifacts, execute, store
+    from mjcable.runner import RunConfig
     from mjcable.task import load_task
 
     _check_mismatch_seed(args)
@@ -262,8 +262,9 @@ def cmd_run(args) -> int:
     _check_plant_options([args.model], overrides["plant_options"])
     config = RunConfig(model=args.model, planner=args.planner, **overrides)
     config.validate()
-    out = args.out or Path("results") / f"{task.name}-{args.model}-{args.planner}"
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_output_dir(
+        args.out or Path("results") / f"{task.name}-{args.model}-{args.planner}"
+    )
 
     recorder = None
     if args.video is not None:
@@ -284,23 +285,15 @@ def cmd_run(args) -> int:
     if not args.quiet:
         sys.stderr.write(f"{task.name}: {args.model} / {args.planner}\n")
     try:
-        result = run_task(
+        result = execute(
             task, config, progress=progress, frame_sink=recorder.add if recorder else None
         )
     finally:
         if recorder is not None:
             recorder.close()
     summary = result.summary
-    from mjcable.reachability import error_bounds
-
-    summary.update(error_bounds(task, result.statics))
-    write_json_atomic(out / "result.json", summary)
-    import numpy as np
-
-    np.savez_compressed(out / "log.npz", **result.log.arrays(), profiles=np.array(result.profiles))
     title = f"{task.name} - {args.model} - {args.planner}"
-    plot_run_shapes(out / "shapes.png", task, result.profiles, result.final_shape, title)
-    plot_run_error(out / "error.png", result.log.arrays(), title)
+    store(out, summary, artifacts(result, title))
     state = "success" if summary["success"] else f"FAILED: {summary['reason']}"
     print(
         f"{task.name} {args.model} {args.planner}: {state}\n"

@@ -378,11 +378,16 @@ def load_task(path: str | Path) -> Task:
         raise TaskError(src, "", f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except OSError as exc:
         raise TaskError(src, "", f"cannot read ({exc.strerror})") from None
+    return load_task_text(text, src)
+
+
+def load_task_text(text: str, source: str = "<task>") -> Task:
+    """Parse and validate a task file's text; `source` names it in error messages."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise TaskError(src, "", f"invalid TOML: {exc}") from None
-    return task_from_dict(data, src)
+        raise TaskError(source, "", f"invalid TOML: {exc}") from None
+    return task_from_dict(data, source)
 
 
 def task_to_toml(task: Task) -> str:
