@@ -77,14 +77,34 @@ def _mismatch(args):
     return mismatch_with_seed(args.mismatch_seed)
 
 
-def _names(allowed: list[str], what: str):
+def _plugin(allowed: list[str], group: str, what: str):
+    """A built-in name, an entry-point name of `group`, or package.module:Class."""
+    from mjcable.plugins import is_known
+
+    def parse(text: str) -> str:
+        name = text.strip()
+        if not is_known(name, dict.fromkeys(allowed, ""), group):
+            raise argparse.ArgumentTypeError(
+                f"unknown {what} {text!r}; expected one of {', '.join(allowed)} "
+                "or package.module:Class"
+            )
+        return name
+
+    parse.__name__ = what
+    return parse
+
+
+def _names(allowed: list[str], what: str, group: str = ""):
+    from mjcable.plugins import is_known
+
     def parse(text: str) -> list[str]:
         names = [n.strip() for n in text.split(",") if n.strip()]
-        bad = [n for n in names if n not in allowed]
+        bad = [n for n in names if not is_known(n, dict.fromkeys(allowed, ""), group)]
         if bad or not names:
             raise argparse.ArgumentTypeError(
                 f"unknown {what} {', '.join(map(repr, bad)) or repr(text)}; "
-                f"expected a comma-separated list of {', '.join(allowed)}"
+                f"expected a comma-separated list of {', '.join(allowed)} "
+                "(or package.module:Class)"
             )
         return names
 
@@ -103,13 +123,14 @@ def _key_value(text: str) -> tuple[str, Any]:
     return key.strip(), value
 
 
-def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--mismatch-seed",
-        type=_seed,
-        default=0,
-        help="seed of --mismatch's per-joint stiffness scatter (0)",
-    )
+def _add_run_options(p: argparse.ArgumentParser, mismatch: bool = True) -> None:
+    if mismatch:
+        p.add_argument(
+            "--mismatch-seed",
+            type=_seed,
+            default=0,
+            help="seed of --mismatch's per-joint stiffness scatter (0)",
+        )
     p.add_argument(
         "--lam", type=_positive("lam"), help="Algorithm 1's lambda in m (default 0.5 l_s)"
     )
@@ -171,8 +192,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run one task")
     p.add_argument("task", type=Path, help="task file (TOML)")
-    p.add_argument("--model", choices=plant_names(), default="mass-spring")
-    p.add_argument("--planner", choices=planner_names(), default="equilibrium")
+    p.add_argument(
+        "--model", type=_plugin(plant_names(), "mjcable.plants", "model"), default="mass-spring"
+    )
+    p.add_argument(
+        "--planner",
+        type=_plugin(planner_names(), "mjcable.planners", "planner"),
+        default="equilibrium",
+    )
     p.add_argument(
         "--out", type=Path, help="output folder (default results/<task>-<model>-<planner>)"
     )
@@ -191,11 +218,21 @@ def build_parser() -> argparse.ArgumentParser:
     ):
         p = sub.add_parser(name, help=help_text)
         if name == "reproduce":
-            p.add_argument("--model", choices=plant_names(), default="mass-spring")
+            p.add_argument(
+                "--model",
+                type=_plugin(plant_names(), "mjcable.plants", "model"),
+                default="mass-spring",
+            )
         else:
-            p.add_argument("--models", type=_names(plant_names(), "models"), default=plant_names())
+            p.add_argument(
+                "--models",
+                type=_names(plant_names(), "models", "mjcable.plants"),
+                default=plant_names(),
+            )
         p.add_argument(
-            "--planners", type=_names(planner_names(), "planners"), default=planner_names()
+            "--planners",
+            type=_names(planner_names(), "planners", "mjcable.planners"),
+            default=planner_names(),
         )
         p.add_argument("--tasks", type=Path, default=Path("tasks"), help="folder of task files")
         p.add_argument("--out", type=Path, required=True)
@@ -211,6 +248,32 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--resume", action="store_true", help="skip jobs already done in --out")
         p.add_argument("--no-plots", action="store_true", help="skip per-run figures")
         _add_run_options(p)
+
+    p = sub.add_parser("benchmark", help="every generated task x model x planner, with a report")
+    p.add_argument("--tasks", type=Path, required=True, help="folder of task files")
+    p.add_argument(
+        "--models", type=_names(plant_names(), "models", "mjcable.plants"), default=plant_names()
+    )
+    p.add_argument(
+        "--planners",
+        type=_names(planner_names(), "planners", "mjcable.planners"),
+        default=planner_names(),
+    )
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--jobs",
+        type=_count,
+        default=min(2, os.cpu_count() or 1),
+        help="parallel runs (default: up to 2)",
+    )
+    p.add_argument("--engine", choices=["local", "ray"], default="local")
+    p.add_argument(
+        "--address", help="Ray cluster to join (e.g. auto); default: a private local instance"
+    )
+    p.add_argument("--resume", action="store_true", help="skip jobs already done in --out")
+    p.add_argument("--plots", action="store_true", help="also write every run's figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_run_options(p, mismatch=False)
 
     p = sub.add_parser("validate", help="physics validation of every cable model")
     p.add_argument("--out", type=Path, required=True)
@@ -418,6 +481,36 @@ def cmd_compare(args) -> int:
     return _batch(args, args.models, "Comparison across cable models", compare=True)
 
 
+def cmd_benchmark(args) -> int:
+    from mjcable.benchmark_suite import run_benchmark
+    from mjcable.outputs import prepare_output_dir
+    from mjcable.runner import RunConfig
+
+    if args.address is not None and args.engine != "ray":
+        raise ConfigError("--address: only with --engine ray")
+    overrides = _config_overrides(args)
+    _check_plant_options(args.models, overrides["plant_options"])
+    RunConfig(**overrides).validate()
+    out = prepare_output_dir(args.out)
+    rows = run_benchmark(
+        args.tasks,
+        args.models,
+        args.planners,
+        out,
+        overrides,
+        jobs=args.jobs,
+        engine=args.engine,
+        address=args.address,
+        resume=args.resume,
+        plots=args.plots,
+        quiet=args.quiet,
+    )
+    ok = sum(r["success"] for r in rows)
+    crashed = sum(1 for r in rows if str(r.get("reason") or "").startswith(("crashed", "worker")))
+    print(f"{len(rows)} runs, {ok} succeeded; wrote {out}/report.md, results.csv, results.json")
+    return EXIT_RUN_FAILED if crashed else EXIT_OK
+
+
 def cmd_validate(args) -> int:
     from mjcable.validation import run_validation
 
@@ -451,6 +544,7 @@ COMMANDS = {
     "run": cmd_run,
     "reproduce": cmd_reproduce,
     "compare": cmd_compare,
+    "benchmark": cmd_benchmark,
     "validate": cmd_validate,
     "bench": cmd_bench,
     "make-tasks": cmd_make_tasks,

@@ -13,13 +13,11 @@ To add a planner, write one module with a subclass of :class:`~mjcable.planners.
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from mjcable.errors import ConfigError
 from mjcable.planners.base import Planner
 from mjcable.task import Task
 
@@ -59,12 +57,11 @@ def planner_names() -> list[str]:
 
 
 def make_planner(name: str, context: PlannerContext, **options: Any) -> Planner:
-    if name not in PLANNERS:
-        raise ConfigError(
-            f"--planner: unknown planner {name!r}; expected one of {', '.join(PLANNERS)}"
-        )
-    module_name, class_name = PLANNERS[name].split(":")
-    cls = getattr(importlib.import_module(module_name), class_name)
+    """Build the planner `name`: a built-in (:data:`PLANNERS`), an entry point of the group
+    ``mjcable.planners``, or ``package.module:Class`` (a :class:`Planner` subclass)."""
+    from mjcable.plugins import resolve
+
+    cls = resolve(name, PLANNERS, "mjcable.planners", "--planner", Planner)
     return cls(context, **options)
 
 

@@ -11,13 +11,11 @@ To add a plant, write one module with a class that follows :class:`Plant` and ad
 
 from __future__ import annotations
 
-import importlib
 import math
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from mjcable.errors import ConfigError
 from mjcable.task import Task
 
 #: name -> "module:Class". Imported lazily so the mass-spring plant needs no MuJoCo.
@@ -75,9 +73,9 @@ def plant_names() -> list[str]:
 
 
 def make_plant(name: str, task: Task, **options: Any) -> Plant:
-    """Build the plant called `name` for `task`. Unknown names raise ConfigError."""
-    if name not in PLANTS:
-        raise ConfigError(f"--model: unknown model {name!r}; expected one of {', '.join(PLANTS)}")
-    module_name, class_name = PLANTS[name].split(":")
-    cls = getattr(importlib.import_module(module_name), class_name)
+    """Build the plant `name` for `task`: a built-in (:data:`PLANTS`), an entry point of the
+    group ``mjcable.plants``, or ``package.module:Class``. Unknown names raise ConfigError."""
+    from mjcable.plugins import resolve
+
+    cls = resolve(name, PLANTS, "mjcable.plants", "--model")
     return cls(task, **options)
