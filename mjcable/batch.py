@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import signal
 import sys
+import threading
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -24,6 +27,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from mjcable.outputs import safe_name
 from mjcable.task import PlantMismatch
 
 #: The `[plant]` table used by `--mismatch` (issue 2's example).
@@ -48,7 +52,9 @@ class Job:
 
     @property
     def name(self) -> str:
-        stem = Path(self.task_path).stem
+        """The job's folder name under ``runs/``: from the task file's name (unique within a
+        folder), made safe and bounded (:func:`mjcable.outputs.safe_name`)."""
+        stem = safe_name(Path(self.task_path).stem)
         variant = ""
         if self.mismatch:
             variant = "__mismatch" + (f"-seed{self.mismatch_seed}" if self.mismatch_seed else "")
@@ -100,6 +106,7 @@ def compute_job(
             "wall_time_s": time.perf_counter() - start,
         }
     summary["mismatch"] = job.mismatch
+    summary["task_file"] = Path(job.task_path).name
     summary["job_key"] = job.key()
     return summary, files
 
@@ -123,12 +130,17 @@ def load_done(out_dir: Path, job: Job) -> dict[str, Any] | None:
         data = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if data.get("job_key") != job.key():
-        return None
-    reason = data.get("reason") or ""
-    if reason.startswith(("crashed:", "worker died:")):
+    if not isinstance(data, dict) or data.get("job_key") != job.key():
+        return None  # also `[]`, `null`: not a result of this job
+    if crashed(data):
         return None  # a crash (e.g. a missing Menagerie) is retried, a failed run is not
     return data
+
+
+def crashed(summary: dict[str, Any]) -> bool:
+    """Whether a job crashed (an exception, a dead worker) rather than ran and failed."""
+    reason = summary.get("reason")
+    return isinstance(reason, str) and reason.startswith(("crashed:", "worker died:"))
 
 
 def _progress(total: int, done: int, quiet: bool):
@@ -163,9 +175,37 @@ def _died(job: Job, exc: BaseException) -> tuple[dict[str, Any], dict[str, bytes
         "success": False,
         "reason": f"worker died: {type(exc).__name__}: {exc}",
         "mismatch": job.mismatch,
+        "task_file": Path(job.task_path).name,
         "job_key": job.key(),
     }
     return summary, {}
+
+
+#: How often a worker checks that the batch that started it is still there, s.
+PARENT_POLL_S = 0.5
+
+
+def _watch_parent(parent: int) -> None:
+    """Run in each worker: end it as soon as its parent (the batch) is gone, so a killed batch
+    leaves no worker computing and no result written after it. Signals are the parent's to
+    handle: it stops the workers itself on Ctrl-C and SIGTERM."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="mjcable-parent-watch", daemon=True).start()
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's processes now (shutdown alone lets running jobs finish)."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        if process.is_alive():
+            process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _run_local(jobs, todo, texts, workers, plots, oracle):
@@ -174,7 +214,10 @@ def _run_local(jobs, todo, texts, workers, plots, oracle):
         for i in todo:
             yield (i, *compute_job(jobs[i], texts[i], plots, oracle))
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(
+        max_workers=workers, initializer=_watch_parent, initargs=(os.getpid(),)
+    )
+    with pool:
         pending = {pool.submit(compute_job, jobs[i], texts[i], plots, oracle): i for i in todo}
         try:
             while pending:
@@ -185,10 +228,8 @@ def _run_local(jobs, todo, texts, workers, plots, oracle):
                         yield (i, *fut.result())
                     except Exception as exc:  # the worker process itself died
                         yield (i, *_died(jobs[i], exc))
-        except BaseException:
-            for fut in pending:
-                fut.cancel()
-            pool.shutdown(wait=False, cancel_futures=True)
+        except BaseException:  # Ctrl-C, SIGTERM (see cli), a failed write: stop every worker
+            _stop_workers(pool)
             raise
 
 

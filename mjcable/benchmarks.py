@@ -3,17 +3,124 @@
 - mass-spring: mean wall time of one simulation step at N = 10, 20, 50, 100, 200, both solvers;
 - mujoco: real-time factors of the `mujoco` and `mujoco-iiwa` plants at 10, 20, 40 segments and
   the IK solve time per call;
+- planner: the median wall time of one control step (``plan()``) of each planner, over a whole
+  mass-spring run of BIDeform TC2 at N = 10 and at N = 20 (the task's shapes resampled);
 - reproduce: `mjcable reproduce --model mass-spring` over every shipped task with both planners,
-  timed end to end (the issue's target: under 30 s on a 2-core machine).
+  timed end to end (the issue's target: under 15 s on a 2-core machine);
+- engines: the same batch (every shipped task with `equilibrium` on mass-spring, 2 workers) on
+  the local engine and on a private Ray instance, one after the other: wall times, their ratio,
+  and each engine's overhead per run (wall x workers minus the runs' own wall time, per run).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mjcable.planners import PlannerContext, make_planner
+from mjcable.planners.base import Planner
+from mjcable.task import Task
+
+PLANNER_TASK = Path("tasks/bideform-tc2.toml")
+
+
+class TimedPlanner(Planner):
+    """Wraps the planner `inner` and reports the wall time of each of its control steps (ms) in
+    its diagnostics, as ``plan_step_ms``."""
+
+    def __init__(self, context: PlannerContext, inner: str = "equilibrium", **options: Any):
+        self.inner = make_planner(inner, context, **options)
+        self.times: list[float] = []
+
+    def reset(self, measured: np.ndarray, poses: np.ndarray) -> None:
+        self.inner.reset(measured, poses)
+
+    def profiles(self, initial, desired, l_s, lam):
+        return self.inner.profiles(initial, desired, l_s, lam)
+
+    def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
+        t0 = time.perf_counter()
+        out = self.inner.plan(measured, poses, profile)
+        self.times.append((time.perf_counter() - t0) * 1e3)
+        return out
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {**self.inner.diagnostics(), "plan_step_ms": self.times}
+
+
+def resampled(task: Task, n: int) -> Task:
+    """`task` with N = n points: its shapes resampled by arc length (no longer exact equilibria
+    of the cable, which settles first: good enough for timing)."""
+    from mjcable.geometry import resample_by_arclength
+
+    return dataclasses.replace(
+        task,
+        cable=dataclasses.replace(task.cable, points=n),
+        initial=resample_by_arclength(task.initial, n),
+        desired=resample_by_arclength(task.desired, n),
+        initial_poses=None,
+    )
+
+
+def bench_planner(
+    planners: list[str] | None = None, ns: tuple[int, ...] = (10, 20), task: Path = PLANNER_TASK
+) -> list[dict[str, Any]]:
+    """Median plan() wall time per planner and N, over one mass-spring run each (at most 60 s
+    simulated). A planner that fails to build or run gets an `error` instead."""
+    from mjcable.planners import planner_names
+    from mjcable.runner import RunConfig, run_task
+    from mjcable.task import load_task
+
+    base = load_task(task)
+    rows = []
+    for n in ns:
+        t = base if n == base.cable.points else resampled(base, n)
+        for name in planners or planner_names():
+            config = RunConfig(
+                model="mass-spring",
+                planner="mjcable.benchmarks:TimedPlanner",
+                planner_options={"inner": name},
+                max_sim_s=60.0,
+            )
+            row: dict[str, Any] = {"planner": name, "n": n}
+            try:
+                summary = run_task(t, config).summary
+            except Exception as exc:  # noqa: BLE001 - a benchmark reports, never stops
+                row["error"] = f"{type(exc).__name__}: {exc}"
+                rows.append(row)
+                continue
+            times = np.asarray(summary.get("plan_step_ms", []), float)
+            row.update(
+                steps=int(times.size),
+                median_ms=float(np.median(times)) if times.size else float("nan"),
+                p90_ms=float(np.percentile(times, 90)) if times.size else float("nan"),
+                success=bool(summary["success"]),
+            )
+            rows.append(row)
+    return rows
+
+
+def format_planner_rows(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        f"control step plan() on mass-spring, {PLANNER_TASK.stem} (median / 90th percentile, ms)",
+        f"{'planner':<14}{'N':>4}{'steps':>8}{'median':>10}{'p90':>10}",
+    ]
+    for r in rows:
+        if "error" in r:
+            lines.append(f"{r['planner']:<14}{r['n']:>4}  failed: {r['error']}")
+        else:
+            lines.append(
+                f"{r['planner']:<14}{r['n']:>4}{r['steps']:>8}{r['median_ms']:>10.3f}"
+                f"{r['p90_ms']:>10.3f}"
+            )
+    return "\n".join(lines) + "\n"
 
 
 def bench_reproduce(tasks: Path = Path("tasks"), workers: int | None = None) -> dict:
@@ -38,9 +145,55 @@ def bench_reproduce(tasks: Path = Path("tasks"), workers: int | None = None) -> 
     }
 
 
+def bench_engines(tasks: Path = Path("tasks"), workers: int = 2) -> list[dict[str, Any]]:
+    """Wall time of one batch on each engine (see the module docstring)."""
+    from mjcable.batch import Job, run_batch
+    from mjcable.task import find_tasks
+
+    jobs = [Job(str(p), "mass-spring", "equilibrium") for p in find_tasks(tasks)]
+    rows = []
+    for engine in ("local", "ray"):
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            try:
+                results = run_batch(
+                    jobs, Path(out), workers=workers, plots=False, quiet=True, engine=engine
+                )
+            except Exception as exc:  # noqa: BLE001 - a benchmark reports, never stops
+                rows.append({"engine": engine, "error": f"{type(exc).__name__}: {exc}"})
+                continue
+            wall = time.perf_counter() - start
+        own = sum(r.get("wall_time_s", 0.0) for r in results)
+        rows.append(
+            {
+                "engine": engine,
+                "runs": len(results),
+                "wall_s": wall,
+                "overhead_per_run_s": (wall * workers - own) / len(results),
+            }
+        )
+    return rows
+
+
+def format_engine_rows(rows: list[dict[str, Any]]) -> str:
+    lines = ["engines (every shipped task, equilibrium, mass-spring, 2 workers)"]
+    for r in rows:
+        if "error" in r:
+            lines.append(f"  {r['engine']:<6} failed: {r['error']}")
+        else:
+            lines.append(
+                f"  {r['engine']:<6} {r['runs']} runs in {r['wall_s']:.1f} s wall, overhead "
+                f"{r['overhead_per_run_s']:.2f} s per run"
+            )
+    walls = {r["engine"]: r.get("wall_s") for r in rows}
+    if walls.get("local") and walls.get("ray"):
+        lines.append(f"  ray / local wall time: {walls['ray'] / walls['local']:.2f}")
+    return "\n".join(lines) + "\n"
+
+
 def run_benchmarks(what: list[str]) -> int:
     if "all" in what:
-        what = ["mass-spring", "mujoco", "reproduce"]
+        what = ["mass-spring", "mujoco", "planner", "reproduce", "engines"]
     out = sys.stdout
     if "mass-spring" in what:
         from mjcable.bench_massspring import main as mass_spring_main
@@ -50,6 +203,8 @@ def run_benchmarks(what: list[str]) -> int:
         from mjcable.bench_mujoco import main as mujoco_main
 
         mujoco_main([])
+    if "planner" in what:
+        out.write("\n" + format_planner_rows(bench_planner()))
     if "reproduce" in what:
         r = bench_reproduce()
         out.write(
@@ -58,4 +213,6 @@ def run_benchmarks(what: list[str]) -> int:
             f"{r['sim_s']:.0f} s simulated, "
             f"{r['sim_s'] / max(r['run_wall_s'], 1e-9):.0f}x real time per core)\n"
         )
+    if "engines" in what:
+        out.write("\n" + format_engine_rows(bench_engines()))
     return 0

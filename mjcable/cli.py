@@ -6,7 +6,10 @@ import argparse
 import json
 import math
 import os
+import signal
+import stat
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -14,6 +17,10 @@ from typing import Any
 from mjcable.errors import ConfigError, MjcableError
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+#: The planners `reproduce` and `compare` run by default: the paper's eq. 5 and our model-based
+#: reading of it (the benchmark runs every planner).
+PAPER_PLANNERS = ("paper", "equilibrium")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -63,6 +70,31 @@ def _whole_number(minimum: int):
 
 _count = _whole_number(1)
 _seed = _whole_number(0)
+
+
+#: Largest task file read: a task is a few kB; this refuses a device file or a huge one.
+MAX_TASK_BYTES = 10_000_000
+
+
+def _load_task(path: Path):
+    """:func:`mjcable.task.load_task`, refusing first what must not be opened (a FIFO would
+    block, a device never end) and reporting a too deeply nested file as one line."""
+    from mjcable.errors import TaskError
+    from mjcable.task import load_task
+
+    try:
+        info = path.stat()
+    except OSError:
+        info = None  # load_task names the problem
+    if info is not None and not stat.S_ISDIR(info.st_mode):
+        if not stat.S_ISREG(info.st_mode):
+            raise TaskError(str(path), "", "not a regular file")
+        if info.st_size > MAX_TASK_BYTES:
+            raise TaskError(str(path), "", f"larger than {MAX_TASK_BYTES} bytes")
+    try:
+        return load_task(path)
+    except RecursionError:
+        raise TaskError(str(path), "", "invalid TOML: nested too deeply") from None
 
 
 def _check_mismatch_seed(args) -> None:
@@ -120,6 +152,8 @@ def _key_value(text: str) -> tuple[str, Any]:
         value = json.loads(raw)
     except ValueError:
         value = raw
+    except RecursionError:
+        raise argparse.ArgumentTypeError(f"{key.strip()}: value nested too deeply") from None
     return key.strip(), value
 
 
@@ -174,6 +208,19 @@ def _config_overrides(args) -> dict[str, Any]:
         "max_wall_s": args.max_wall_time,
         "plant_options": plant_options,
     }
+
+
+def _check_plugins(models: list[str], planners: list[str]) -> None:
+    """Import every named plant and planner class before anything runs (one line if bad)."""
+    from mjcable.planners import PLANNERS
+    from mjcable.planners.base import Planner
+    from mjcable.plants import PLANTS
+    from mjcable.plugins import resolve
+
+    for name in models:
+        resolve(name, PLANTS, "mjcable.plants", "--model")
+    for name in planners:
+        resolve(name, PLANNERS, "mjcable.planners", "--planner", Planner)
 
 
 def _check_plant_options(models: list[str], options: dict[str, Any]) -> None:
@@ -232,7 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--planners",
             type=_names(planner_names(), "planners", "mjcable.planners"),
-            default=planner_names(),
+            default=list(PAPER_PLANNERS),
+            help=f"comma-separated (default: {','.join(PAPER_PLANNERS)}, the paper's)",
         )
         p.add_argument("--tasks", type=Path, default=Path("tasks"), help="folder of task files")
         p.add_argument("--out", type=Path, required=True)
@@ -284,58 +332,96 @@ def build_parser() -> argparse.ArgumentParser:
         "what",
         nargs="*",
         default=["mass-spring", "reproduce"],
-        choices=["mass-spring", "mujoco", "reproduce", "all"],
+        choices=["mass-spring", "mujoco", "planner", "reproduce", "engines", "all"],
     )
 
     p = sub.add_parser("make-tasks", help="rewrite the shipped task files")
     p.add_argument("--out", type=Path, default=Path("tasks"))
+
+    from mjcable.benchgen import FAMILIES, MODELS
+    from mjcable.task import SETUPS
+
+    p = sub.add_parser("make-benchmark", help="generate tasks reachable by construction")
+    p.add_argument("--out", type=Path, required=True, help="folder for the task files")
+    p.add_argument("--count", type=_count, required=True, help="number of tasks")
+    p.add_argument("--seed", type=_seed, required=True, help="benchmark seed (>= 0)")
+    p.add_argument("--setups", type=_names(list(SETUPS), "setups"), default=list(SETUPS))
+    p.add_argument("--families", type=_names(list(FAMILIES), "families"), default=list(FAMILIES))
+    p.add_argument("--model", choices=MODELS, default="mass-spring", help="statics to use")
 
     p = sub.add_parser("check", help="validate task files")
     p.add_argument("tasks", type=Path, nargs="+")
     return parser
 
 
+def _terminate(signum: int, frame: Any) -> None:
+    """SIGTERM ends the command as Ctrl-C does, so a batch stops its workers on the way out."""
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return COMMANDS[args.command](args)
     except MjcableError as exc:
         sys.stderr.write(f"mjcable {args.command}: {exc}\n")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        sys.stderr.write("\ninterrupted; finished results are kept (rerun with --resume)\n")
+        resumable = args.command in ("reproduce", "compare", "benchmark")
+        hint = "finished results are kept (rerun with --resume)" if resumable else "stopped"
+        sys.stderr.write(f"\ninterrupted; {hint}\n")
         return 130
+    except BrokenPipeError:
+        # the reader went away (`mjcable run ... | head -1`): say nothing more, exit quietly
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            os.close(devnull)
+        except (OSError, ValueError):
+            pass
+        return EXIT_RUN_FAILED
+    except OSError as exc:
+        # a fault while writing results (a full disk, a folder made read-only meanwhile):
+        # the files are written atomically, result.json last, so none is left half-written
+        where = f" on {exc.filename}" if exc.filename else ""
+        sys.stderr.write(f"mjcable {args.command}: I/O error{where}: {exc.strerror or exc}\n")
+        return EXIT_RUN_FAILED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 # ---------------------------------------------------------------------------------------------
 
 
 def cmd_run(args) -> int:
-    from mjcable.outputs import prepare_output_dir
+    from mjcable.outputs import prepare_output_dir, safe_name
     from mjcable.pipeline import artifacts, execute, store
-    from mjcable.runner import RunConfig
-    from mjcable.task import load_task
+    from mjcable.runner import RunConfig, check_config
 
     _check_mismatch_seed(args)
-    task = load_task(args.task)
+    task = _load_task(args.task)
     if args.mismatch:
         task = task.with_plant(_mismatch(args))
     overrides = _config_overrides(args)
+    _check_plugins([args.model], [args.planner])
     _check_plant_options([args.model], overrides["plant_options"])
     config = RunConfig(model=args.model, planner=args.planner, **overrides)
-    config.validate()
-    out = prepare_output_dir(
-        args.out or Path("results") / f"{task.name}-{args.model}-{args.planner}"
-    )
+    check_config(config, task)
+    if args.video is not None and args.model == "mass-spring":
+        raise ConfigError("--video: needs a MuJoCo model (--model mujoco or mujoco-iiwa)")
+    # the task file names the default folder only through safe_name: never a path of its own
+    default = Path("results") / safe_name(f"{task.name}-{args.model}-{args.planner}")
+    out = prepare_output_dir(args.out or default)
 
     recorder = None
     if args.video is not None:
-        if args.model == "mass-spring":
-            raise ConfigError("--video: needs a MuJoCo model (--model mujoco or mujoco-iiwa)")
         from mjcable.video import VideoRecorder
 
-        args.video.parent.mkdir(parents=True, exist_ok=True)
         recorder = VideoRecorder(args.video, fps=30, width=640, height=480)
 
     def progress(info: dict[str, Any]) -> None:
@@ -371,7 +457,9 @@ def cmd_run(args) -> int:
 
 def _jobs(args, models: list[str]) -> list:
     from mjcable.batch import Job
-    from mjcable.task import find_tasks, load_task
+    from mjcable.outputs import safe_name
+    from mjcable.runner import RunConfig, check_config
+    from mjcable.task import find_tasks
 
     _check_mismatch_seed(args)
     paths = find_tasks(args.tasks)
@@ -380,34 +468,53 @@ def _jobs(args, models: list[str]) -> list:
             f"--tasks: no *.toml files in {args.tasks} (run from the repository "
             "root or pass --tasks DIR)"
         )
-    for path in paths:  # validate every file before starting anything
-        load_task(path)
+    tasks = [_load_task(path) for path in paths]  # every file checked before anything runs
+    seen: dict[str, Path] = {}
+    folders: dict[str, Path] = {}
+    for path, task in zip(paths, tasks, strict=True):
+        if task.name in seen:  # the tables are keyed by task name: one result would vanish
+            raise ConfigError(
+                f"--tasks: {seen[task.name].name} and {path.name} both have "
+                f"name = {task.name!r}; task names must be unique"
+            )
+        folder = safe_name(path.stem)  # the runs/ folder name (Job.name)
+        if folder in folders:
+            raise ConfigError(
+                f"--tasks: {folders[folder].name} and {path.name} would share the run folder "
+                f"{folder!r}; rename one"
+            )
+        seen[task.name], folders[folder] = path, path
     overrides = _config_overrides(args)
+    _check_plugins(models, args.planners)
     _check_plant_options(models, overrides["plant_options"])
-    from mjcable.runner import RunConfig
-
-    RunConfig(**overrides).validate()
+    per_model = {}
+    for model in models:
+        options = dict(overrides)
+        if model == "mass-spring":
+            options["plant_options"] = {
+                k: v for k, v in options["plant_options"].items() if k != "segments"
+            }
+        per_model[model] = options
+        for task in tasks:
+            check_config(RunConfig(model=model, **options), task)
     variants = [False, True] if args.mismatch else [False]
     jobs = []
     for path in paths:
         for model in models:
             for planner in args.planners:
                 for mismatch in variants:
-                    options = dict(overrides)
-                    if model == "mass-spring":
-                        options["plant_options"] = {
-                            k: v for k, v in options["plant_options"].items() if k != "segments"
-                        }
                     seed = args.mismatch_seed if mismatch else 0
-                    jobs.append(Job(str(path), model, planner, mismatch, options, seed))
+                    jobs.append(Job(str(path), model, planner, mismatch, per_model[model], seed))
     return jobs
 
 
 def _batch(args, models: list[str], title: str, compare: bool) -> int:
     from mjcable import report
-    from mjcable.batch import run_batch
+    from mjcable.batch import crashed, run_batch
+    from mjcable.outputs import prepare_output_dir, write_text_atomic
 
     jobs = _jobs(args, models)
+    prepare_output_dir(args.out)
     start = time.perf_counter()
     results = run_batch(
         jobs, args.out, workers=args.jobs, resume=args.resume, plots=not args.no_plots
@@ -464,13 +571,15 @@ def _batch(args, models: list[str], title: str, compare: bool) -> int:
         ]
     lines += ["## Failures", "", report.failures_section(results), "## Figures", ""]
     lines += [f"![{name}]({name})" for name in figures]
-    (args.out / "report.md").write_text("\n".join(lines) + "\n")
+    write_text_atomic(args.out / "report.md", "\n".join(lines) + "\n")
     failed = sum(1 for r in results if not r.get("success"))
+    broken = sum(1 for r in results if crashed(r))
     print(
         f"{len(results)} runs, {failed} without success, {wall:.1f} s; wrote {args.out}/report.md, "
         "results.csv, results.json"
+        + (f"\n{broken} run(s) crashed: see the Failures section of report.md" if broken else "")
     )
-    return EXIT_OK
+    return EXIT_RUN_FAILED if broken else EXIT_OK
 
 
 def cmd_reproduce(args) -> int:
@@ -489,8 +598,17 @@ def cmd_benchmark(args) -> int:
     if args.address is not None and args.engine != "ray":
         raise ConfigError("--address: only with --engine ray")
     overrides = _config_overrides(args)
+    _check_plugins(args.models, args.planners)
     _check_plant_options(args.models, overrides["plant_options"])
     RunConfig(**overrides).validate()
+    for model in args.models:  # each plant's own options and resources, before anything runs
+        from mjcable.plants import check_plant_options, check_plant_resources
+
+        options = overrides["plant_options"]
+        if model == "mass-spring":
+            options = {k: v for k, v in options.items() if k != "segments"}
+        check_plant_options(model, options)
+        check_plant_resources(model)
     out = prepare_output_dir(args.out)
     rows = run_benchmark(
         args.tasks,
@@ -531,11 +649,22 @@ def cmd_make_tasks(args) -> int:
     return EXIT_OK
 
 
-def cmd_check(args) -> int:
-    from mjcable.task import load_task
+def cmd_make_benchmark(args) -> int:
+    from mjcable.benchgen import make_benchmark, stderr_progress, write_benchmark
 
+    tasks, summary = make_benchmark(
+        args.count, args.seed, tuple(args.setups), tuple(args.families), args.model, stderr_progress
+    )
+    paths = write_benchmark(args.out, tasks)
+    for line in summary.lines():
+        sys.stderr.write(line + "\n")
+    print(f"wrote {len(paths)} task files to {args.out}")
+    return EXIT_OK
+
+
+def cmd_check(args) -> int:
     for path in args.tasks:
-        task = load_task(path)
+        task = _load_task(path)
         print(f"{path}: ok ({task.setup}, N = {task.cable.points}, L = {task.cable.length} m)")
     return EXIT_OK
 
@@ -548,5 +677,6 @@ COMMANDS = {
     "validate": cmd_validate,
     "bench": cmd_bench,
     "make-tasks": cmd_make_tasks,
+    "make-benchmark": cmd_make_benchmark,
     "check": cmd_check,
 }

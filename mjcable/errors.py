@@ -22,6 +22,11 @@ class MenagerieNotFound(MjcableError):
     """The KUKA iiwa 14 model could not be found (no MJCABLE_MENAGERIE, no robot_descriptions)."""
 
 
+class PlannerFailure(MjcableError):
+    """A planner cannot go on (its shape model found no equilibrium, a plan could not be made):
+    the run ends with `success: false` and this as its reason."""
+
+
 class RunFailure(Exception):
     """A run ended without success for a reason worth reporting (stored as result['reason'])."""
 

@@ -51,3 +51,24 @@ def resample_by_arclength(polyline: np.ndarray, n: int) -> np.ndarray:
     s = np.concatenate([[0.0], np.cumsum(seg)])
     target = np.linspace(0.0, s[-1], n)
     return np.stack([np.interp(target, s, polyline[:, k]) for k in range(2)], axis=1)
+
+
+def self_intersects(points: np.ndarray) -> bool:
+    """Whether the polyline through `points` crosses or touches itself: any two non-adjacent
+    chords that intersect (collinear overlaps and shared end points included)."""
+    a, b = points[:-1, None, :], points[1:, None, :]  # chord i, as rows
+    c, d = points[None, :-1, :], points[None, 1:, :]  # chord j, as columns
+
+    def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    o1, o2 = cross(b - a, c - a), cross(b - a, d - a)
+    o3, o4 = cross(d - c, a - c), cross(d - c, b - c)
+    # Straddling on both sides (or touching); the box test rejects collinear chords apart.
+    low_ab, high_ab = np.minimum(a, b), np.maximum(a, b)
+    low_cd, high_cd = np.minimum(c, d), np.maximum(c, d)
+    boxes = np.all((low_ab <= high_cd) & (low_cd <= high_ab), axis=-1)
+    hit = (o1 * o2 <= 0.0) & (o3 * o4 <= 0.0) & boxes
+    m = len(points) - 1
+    i, j = np.triu_indices(m, k=2)  # non-adjacent pairs only
+    return bool(np.any(hit[i, j]))

@@ -16,6 +16,7 @@ and raises :class:`~mjcable.errors.MenagerieNotFound` with a one-line hint other
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import os
 from pathlib import Path
@@ -35,7 +36,8 @@ HINT = (
 
 
 def iiwa14_xml() -> Path:
-    """Absolute path of the Menagerie ``kuka_iiwa_14/iiwa14.xml``. Raises MenagerieNotFound."""
+    """Absolute path of the Menagerie ``kuka_iiwa_14/iiwa14.xml``, checked to load in MuJoCo
+    (its meshes included). Raises MenagerieNotFound."""
     root = os.environ.get(ENV_VAR)
     if root:
         path = (Path(root).expanduser() / IIWA14_RELPATH).resolve()
@@ -44,11 +46,30 @@ def iiwa14_xml() -> Path:
                 f"KUKA iiwa 14 model not found: {ENV_VAR}={root} has no "
                 f"{IIWA14_RELPATH.as_posix()}; {HINT}"
             )
-        return path
-    reason = _from_robot_descriptions()
-    if isinstance(reason, Path):
-        return reason
-    raise MenagerieNotFound(f"KUKA iiwa 14 model not found ({reason}); {HINT}")
+    else:
+        reason = _from_robot_descriptions()
+        if not isinstance(reason, Path):
+            raise MenagerieNotFound(f"KUKA iiwa 14 model not found ({reason}); {HINT}")
+        path = reason
+    stat = path.stat()
+    problem = _load_problem(str(path), stat.st_mtime_ns, stat.st_size)
+    if problem:
+        raise MenagerieNotFound(f"KUKA iiwa 14 model at {path} does not load ({problem}); {HINT}")
+    return path
+
+
+@functools.lru_cache(maxsize=8)
+def _load_problem(path: str, mtime_ns: int, size: int) -> str:
+    """Why MuJoCo cannot load the model file at `path` (its first line), or "" when it can.
+    Cached per file version: a run builds the scene more than once."""
+    import mujoco
+
+    try:
+        mujoco.MjModel.from_xml_path(path)
+    except Exception as exc:  # MuJoCo reports every parse or asset problem as ValueError
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        return (lines[0] if lines else type(exc).__name__)[:200]
+    return ""
 
 
 def _from_robot_descriptions() -> Path | str:

@@ -4,8 +4,10 @@ or a full disk never leaves a half-written file under the final name)."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -52,3 +54,23 @@ def write_text_atomic(path: Path, text: str) -> None:
 
 def write_json_atomic(path: Path, data: Any) -> None:
     write_text_atomic(path, json.dumps(data, indent=2, allow_nan=True))
+
+
+#: Longest name :func:`safe_name` returns (well under every file system's 255-byte limit, with
+#: room for the suffixes the batch adds).
+MAX_NAME_CHARS = 80
+
+
+def safe_name(name: str, fallback: str = "task") -> str:
+    """`name` as one safe path component: letters, digits, '.', '_' and '-' kept, every other
+    run of characters (path separators, NUL, spaces, non-ASCII) turned into one '-', no leading
+    dots (no hidden files, no '..'), at most :data:`MAX_NAME_CHARS` characters (a long name
+    keeps its start and gets a digest of the whole, so two long names stay distinct); `fallback`
+    when nothing is left. A task file's `name` goes through here before it names a folder."""
+    text = re.sub(r"[^A-Za-z0-9._-]+", "-", str(name)).strip("-.")
+    if not text:
+        text = fallback
+    if len(text) > MAX_NAME_CHARS:
+        digest = hashlib.sha256(str(name).encode("utf-8", "surrogatepass")).hexdigest()[:8]
+        text = f"{text[: MAX_NAME_CHARS - 9].rstrip('-.')}-{digest}"
+    return text

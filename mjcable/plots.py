@@ -17,6 +17,9 @@ import numpy as np  # noqa: E402
 
 COLORS = {"initial": "tab:red", "desired": "tab:green", "profile": "tab:cyan", "final": "black"}
 MODEL_COLORS = {"mass-spring": "tab:blue", "mujoco": "tab:orange", "mujoco-iiwa": "tab:purple"}
+#: Fixed margins of the per-run figures (fractions of the figure), where tight_layout would lay
+#: the figure out once more only to find them: it was about half the time of every plot.
+_RUN_MARGINS = {"left": 0.13, "right": 0.97, "bottom": 0.13, "top": 0.92}
 
 
 def _draw_shapes(ax, initial, desired, final=None, profiles: Sequence[np.ndarray] = (), title=""):
@@ -36,7 +39,7 @@ def _draw_shapes(ax, initial, desired, final=None, profiles: Sequence[np.ndarray
         ax.plot(final[:, 0], final[:, 1], "x--", color=COLORS["final"], ms=5, label="final")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, lw=0.3)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title, fontsize=9, y=1.0)  # a fixed y: no search for ticks above the axes
 
 
 def plot_run_shapes(path: Path, task, profiles, final, title: str | None = None) -> None:
@@ -45,7 +48,7 @@ def plot_run_shapes(path: Path, task, profiles, final, title: str | None = None)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
+    fig.subplots_adjust(**_RUN_MARGINS)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -68,10 +71,11 @@ def plot_run_error(path: Path, log: dict[str, np.ndarray], title: str) -> None:
             ax.axvline(t[i], color="0.8", lw=0.5)
     ax.set_xlabel("simulated time (s)")
     ax.set_ylabel("error (mm)")
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title, fontsize=9, y=1.0)
     ax.grid(True, which="both", lw=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    # A fixed corner: "best" would test every one of the thousands of points.
+    ax.legend(fontsize=8, loc="lower left")
+    fig.subplots_adjust(**_RUN_MARGINS)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -106,10 +110,10 @@ def plot_boxes(path: Path, groups: dict[str, dict[str, list[float]]], title: str
     ax.set_xticklabels(labels, fontsize=8)
     ax.set_yscale("symlog", linthresh=0.1)
     ax.set_ylabel("point error (mm)")
-    ax.set_title(title, fontsize=10)
+    ax.set_title(title, fontsize=10, y=1.0)
     ax.grid(True, axis="y", lw=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    _fixed_margins(fig, left=0.85, right=0.15, bottom=0.45, top=0.35)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -133,6 +137,20 @@ def plot_shape_grid(path: Path, panels: list[dict[str, Any]], title: str, cols: 
     handles, labels = axs.ravel()[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.05, 1, 0.97))
+    # Room below for the shared legend; between the panels for their tick labels and titles.
+    _fixed_margins(fig, left=0.6, right=0.15, bottom=0.75, top=0.5, wspace=0.22, hspace=0.35)
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _fixed_margins(fig, left: float, right: float, bottom: float, top: float, **spacing) -> None:
+    """Margins in inches, whatever the figure's size: tight_layout would find about the same
+    ones by drawing the whole figure once more, most of the time of a plot."""
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=left / width,
+        right=1.0 - right / width,
+        bottom=bottom / height,
+        top=1.0 - top / height,
+        **spacing,
+    )

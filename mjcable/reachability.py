@@ -4,8 +4,9 @@ mismatched cable, how close any planner could get (an oracle that knows the plan
 
 Levenberg-Marquardt over the setup's free pose coordinates on the planner's shape model
 (:mod:`mjcable.shape_model`), every trial pose reached by branch continuation from the initial
-equilibrium, from several starts (the initial poses, and the free coordinates put at the desired
-shape's poses); the lowest mean error wins. It ignores velocity bounds and stages: a lower bound
+equilibrium, from several starts (the initial poses, the free coordinates put at the desired
+shape's poses, and for a generated task the end of its generating path); the lowest mean error
+wins. It ignores velocity bounds and stages: a lower bound
 on any planner's error on the nominal cable (up to local minima, hence the starts).
 
 The model may be finer than the task (the MuJoCo chain's statics, :func:`chain_statics`): its
@@ -177,6 +178,16 @@ def held_chain_statics(task: Task, params, *, planar: bool, on_table: bool) -> E
     return chain_statics(task, params.segments)
 
 
+def _along(model: ElasticaModel, eq, waypoints: np.ndarray, legs: int = 10):
+    """Continue `eq` to waypoints[0], then along the straight legs through `waypoints`, each in
+    `legs` parts (continue_to subdivides them further)."""
+    eq = model.continue_to(eq, waypoints[0])
+    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
+        for s in np.linspace(0.0, 1.0, legs + 1)[1:]:
+            eq = model.continue_to(eq, a + (b - a) * s)
+    return eq
+
+
 def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
     """Best metrics (mm) one can reach on `task` with its setup's free coordinates, on `model`
     (default: the planner's nominal model; a model with other than N points is observed at N
@@ -187,7 +198,7 @@ def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
         model = ElasticaModel(task.cable.points, task.cable.segment_length)
     seen = _Observed(model, task.cable.points, task.cable.length)
     free = task.dof.ravel()
-    g0 = poses_from_shape(task.initial)
+    g0 = task.grasp_poses()
     eq0 = seen.from_points(g0, task.initial)
     goal = poses_from_shape(task.desired)
     goal[:, 2] = g0[:, 2] + (goal[:, 2] - g0[:, 2] + np.pi) % (2 * np.pi) - np.pi
@@ -205,6 +216,12 @@ def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
             candidates.append(eq)
         except EquilibriumNotFound:
             continue
+    info = task.benchmark
+    if info is not None and info.generating_poses is not None:  # the path a generated task took
+        try:
+            candidates.append(_along(model, eq0, info.generating_poses.reshape(-1, 2, 3)))
+        except EquilibriumNotFound:
+            pass
     if not task.expect_unreachable:  # the desired shape's own poses, on the branch nearest it
         try:
             candidates.append(seen.from_points(goal, task.desired))

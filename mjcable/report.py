@@ -4,6 +4,8 @@ and 3 with the paper's numbers beside ours, box plots (Figs. 7/10) and shape gri
 from __future__ import annotations
 
 import csv
+import glob
+import io
 import json
 import math
 import re
@@ -13,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from mjcable.outputs import safe_name, write_bytes_atomic, write_text_atomic
 from mjcable.plots import plot_boxes, plot_shape_grid
 from mjcable.task import load_task
 
@@ -46,6 +49,7 @@ PAPER = {
 
 CSV_KEYS = [
     "task",
+    "task_file",
     "setup",
     "model",
     "planner",
@@ -83,13 +87,23 @@ def flat_row(summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def write_tables(out_dir: Path, results: list[dict[str, Any]]) -> None:
+    """results.csv (one row per run, :data:`CSV_KEYS`) and results.json, each atomically."""
     rows = [flat_row(r) for r in results]
-    with open(out_dir / "results.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=CSV_KEYS)
-        writer.writeheader()
-        writer.writerows(rows)
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=CSV_KEYS)
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text_atomic(out_dir / "results.csv", buffer.getvalue())
     slim = [{k: v for k, v in r.items() if k not in ("traceback",)} for r in results]
-    (out_dir / "results.json").write_text(json.dumps(slim, indent=1, allow_nan=True))
+    write_text_atomic(out_dir / "results.json", json.dumps(slim, indent=1, allow_nan=True))
+
+
+def _save_figure(out_dir: Path, name: str, plot, *args: Any) -> str:
+    """Draw a figure with `plot(file, *args)` and write it to out_dir/name atomically."""
+    buffer = io.BytesIO()
+    plot(buffer, *args)
+    write_bytes_atomic(out_dir / name, buffer.getvalue())
+    return name
 
 
 def _metric_cells(r: dict[str, Any] | None) -> list[str]:
@@ -263,9 +277,11 @@ def figures(out_dir: Path, results: list[dict[str, Any]]) -> list[str]:
                         if r:
                             groups[f"TC{tc}"][setup] = _errors(r)
                 if groups:
-                    name = f"box_fig7_{model}_{planner}{suffix}.png"
-                    plot_boxes(
-                        out_dir / name,
+                    name = safe_name(f"box_fig7_{model}_{planner}{suffix}") + ".png"
+                    _save_figure(
+                        out_dir,
+                        name,
+                        plot_boxes,
                         dict(groups),
                         f"Fig. 7: point errors, {model}, {planner}{suffix}",
                     )
@@ -276,9 +292,11 @@ def figures(out_dir: Path, results: list[dict[str, Any]]) -> list[str]:
                     if r:
                         groups[f"TC{tc}"]["BMDeform"] = _errors(r)
                 if groups:
-                    name = f"box_fig10_{model}_{planner}{suffix}.png"
-                    plot_boxes(
-                        out_dir / name,
+                    name = safe_name(f"box_fig10_{model}_{planner}{suffix}") + ".png"
+                    _save_figure(
+                        out_dir,
+                        name,
+                        plot_boxes,
                         dict(groups),
                         f"Fig. 10: point errors, BMDeform, {model}, {planner}{suffix}",
                     )
@@ -305,14 +323,17 @@ def figures(out_dir: Path, results: list[dict[str, Any]]) -> list[str]:
                 )
             if panels:
                 name = f"shapes_{setup.lower()}{suffix}.png"
-                plot_shape_grid(out_dir / name, panels, f"{setup}: final shapes{suffix}")
+                _save_figure(
+                    out_dir, name, plot_shape_grid, panels, f"{setup}: final shapes{suffix}"
+                )
                 written.append(name)
     return written
 
 
 def _profiles(out_dir: Path, summary: dict[str, Any]) -> list[np.ndarray]:
     """Algorithm 1's profiles for a task, from any of its runs' log.npz (they are equal)."""
-    for folder in (out_dir / "runs").glob(f"{summary['task']}__*"):
+    stem = safe_name(Path(summary.get("task_file") or str(summary["task"])).stem)
+    for folder in (out_dir / "runs").glob(f"{glob.escape(stem)}__*"):
         log = folder / "log.npz"
         if log.exists():
             with np.load(log) as data:

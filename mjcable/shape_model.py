@@ -27,9 +27,11 @@ the implicit function theorem, checked against finite differences in the tests.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from mjcable.geometry import segment_angles
 
@@ -77,16 +79,32 @@ class ElasticaModel:
         self._lower = np.tril(np.ones((n, n - 1)), -1)
         self.compliance = 1e-6 * self.l_s**2 * (n - 1) / float(np.mean(self.k))
         self._m = n - 3
-        self._diag_m = np.arange(self._m)
         self._h_ff = self._h_theta[1:-1, 1:-1].copy()
         template = np.zeros((self._m + 2, self._m + 2))
         template[: self._m, : self._m] = self._h_ff
         template[self._m :, self._m :] = -self.compliance * np.eye(2)
         self._kkt_template = template
+        # Unit weights and no rest angles (the planner's model): the energy gradient needs no
+        # multiplications (they would be exact anyway, so both paths agree to the bit).
+        self._unit = bool(np.all(self.k == 1.0) and not np.any(self.gamma0))
+        self._kkt_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # The constant parts of jacobian()'s dF/dg and d(theta)/dg.
+        dfdg = np.zeros((self._m + 2, 6))
+        dfdg[: self._m, 2] = self._h_theta[self._free, 0]
+        dfdg[: self._m, 5] = self._h_theta[self._free, -1]
+        dfdg[self._m, 0], dfdg[self._m + 1, 1] = 1.0, 1.0  # h = ... - (p2 - p1)
+        dfdg[self._m, 3], dfdg[self._m + 1, 4] = -1.0, -1.0
+        self._dfdg_template = dfdg
+        dtheta = np.zeros((n - 1, 6))
+        dtheta[0, 2] = 1.0
+        dtheta[-1, 5] = 1.0
+        self._dtheta_template = dtheta
 
     # ------------------------------------------------------------------------------------------
     def points(self, theta: np.ndarray, p1: np.ndarray) -> np.ndarray:
-        e = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+        e = np.empty((theta.size, 2))
+        e[:, 0] = np.cos(theta)
+        e[:, 1] = np.sin(theta)
         return p1 + self.l_s * (self._lower @ e)
 
     def energy(self, theta: np.ndarray) -> float:
@@ -102,38 +120,63 @@ class ElasticaModel:
         return theta
 
     def _residual(self, theta: np.ndarray, mu: np.ndarray, poses: np.ndarray):
-        """KKT residual F = (dE/du + C^T mu, h) and its Jacobian K in (u, mu).
+        """KKT residual F = (dE/du + C^T mu, h) and its Jacobian K in (u, mu)."""
+        return self._kkt_system(
+            theta,
+            float(mu[0]),
+            float(mu[1]),
+            float(poses[1, 0] - poses[0, 0]),
+            float(poses[1, 1] - poses[0, 1]),
+        )
 
-        The hot path of the planner (a few calls per control step): no fancy indexing, the
-        constant blocks come from a template."""
+    def _kkt_system(self, theta: np.ndarray, mu0: float, mu1: float, dx: float, dy: float):
+        """:meth:`_residual` with the multipliers and the end offset p2 - p1 as floats.
+
+        The hot path of the planner (a few calls per control step): no fancy indexing, no
+        matrix products with the difference operator D (D theta is a difference of
+        neighbours), the constant blocks come from a template."""
         ls, m = self.l_s, self._m
         s, c = np.sin(theta), np.cos(theta)
         sf, cf = s[1:-1], c[1:-1]
-        grad = self._d.T @ (self.k * (self._d @ theta - self.gamma0))
+        bend = theta[1:] - theta[:-1]
+        if not self._unit:
+            bend = self.k * (bend - self.gamma0)
         f = np.empty(m + 2)
-        f[:m] = grad[1:-1] + ls * (cf * mu[1] - sf * mu[0])
-        f[m] = ls * c.sum() - (poses[1, 0] - poses[0, 0]) - self.compliance * mu[0]
-        f[m + 1] = ls * s.sum() - (poses[1, 1] - poses[0, 1]) - self.compliance * mu[1]
+        # dE/du = (D^T k (D theta - gamma0))[1:-1]
+        f[:m] = (bend[:-1] - bend[1:]) + ls * (cf * mu1 - sf * mu0)
+        f[m] = ls * c.sum() - dx - self.compliance * mu0
+        f[m + 1] = ls * s.sum() - dy - self.compliance * mu1
         kkt = self._kkt_template.copy()
-        kkt[self._diag_m, self._diag_m] += ls * (-cf * mu[0] - sf * mu[1])
-        kkt[:m, m] = kkt[m, :m] = -ls * sf
-        kkt[:m, m + 1] = kkt[m + 1, :m] = ls * cf
+        # The first m diagonal entries, as a strided view of the flat matrix.
+        kkt.reshape(-1)[: m * (m + 3) : m + 3] += ls * (-cf * mu0 - sf * mu1)
+        col = -ls * sf
+        kkt[:m, m] = col
+        kkt[m, :m] = col
+        col = ls * cf
+        kkt[:m, m + 1] = col
+        kkt[m + 1, :m] = col
         return f, kkt
 
     # ------------------------------------------------------------------------------------------
     def _newton_kkt(self, poses, theta, mu, tol, max_iter, max_step):
-        """Newton's method on the KKT system (fast, local). Returns (theta, mu) or None."""
-        m = self._free.size
+        """Newton's method on the KKT system (fast, local). Returns (theta, mu) or None.
+
+        The KKT matrix at the returned point is kept for :meth:`jacobian` (see _kkt_at)."""
+        m, ls = self._m, self.l_s
         theta = theta.copy()
         mu = mu.copy()
+        dx, dy = float(poses[1, 0] - poses[0, 0]), float(poses[1, 1] - poses[0, 1])
         for _ in range(max_iter):
-            f, kkt = self._residual(theta, mu, poses)
-            if np.abs(f[:m]).max(initial=0.0) + np.abs(f[m:]).max() / self.l_s < tol:
+            f, kkt = self._kkt_system(theta, float(mu[0]), float(mu[1]), dx, dy)
+            af = np.abs(f)
+            if af[:m].max(initial=0.0) + af[m:].max() / ls < tol:
+                self._kkt_cache = (theta, mu, kkt)
                 return theta, mu
-            try:
-                step = np.linalg.solve(kkt, -f)
-            except np.linalg.LinAlgError:
+            # LAPACK directly: np.linalg.solve's checks cost more than this tiny solve.
+            _, _, step, info = _dgesv(kkt, f)
+            if info != 0 or not np.isfinite(step).all():
                 return None
+            step = -step
             biggest = np.abs(step[:m]).max(initial=0.0)
             if biggest > max_step:  # stay on the branch: limit the angle change
                 step *= max_step / biggest
@@ -141,11 +184,20 @@ class ElasticaModel:
             mu += step[m:]
         return None
 
+    def _kkt_at(self, theta: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """The KKT matrix at (theta, mu): the one the last Newton solve ended on when these are
+        its very arrays (the planner's Jacobian follows every solve), else rebuilt. An
+        Equilibrium's arrays are never modified in place, so the identity check is enough."""
+        cached = self._kkt_cache
+        if cached is not None and cached[0] is theta and cached[1] is mu:
+            return cached[2]
+        return self._kkt_system(theta, float(mu[0]), float(mu[1]), 0.0, 0.0)[1]
+
     def _reduced_hessian(self, theta, mu, compliance):
-        ls = self.l_s
+        ls, m = self.l_s, self._m
         s, c = np.sin(theta[1:-1]), np.cos(theta[1:-1])
-        hess = self._h_ff + (ls * ls / compliance) * (np.outer(s, s) + np.outer(c, c))
-        hess[self._diag_m, self._diag_m] += ls * (-c * mu[0] - s * mu[1])
+        hess = self._h_ff + (ls * ls / compliance) * (s[:, None] * s + c[:, None] * c)
+        hess.reshape(-1)[:: m + 1] += ls * (-c * float(mu[0]) - s * float(mu[1]))
         return hess
 
     def _descend(self, poses, theta, compliance, max_iter=200, max_step=0.3):
@@ -213,11 +265,12 @@ class ElasticaModel:
         minimum the shape falls into, and Newton polishes it. Raises EquilibriumNotFound."""
         poses = np.asarray(poses, float)
         theta = self._full_theta(np.asarray(theta0, float)[1:-1], poses)
-        if not (np.all(np.isfinite(poses)) and np.all(np.isfinite(theta))):
+        if not (np.isfinite(poses).all() and np.isfinite(theta).all()):
             raise EquilibriumNotFound("non-finite poses or warm start")
         mu = np.zeros(2) if mu0 is None else np.asarray(mu0, float)
         found = self._newton_kkt(poses, theta, mu, tol, max_iter, max_step)
-        if found is None or not self._stable(*found):
+        stable = found is not None and self._stable(*found)
+        if not stable:
             soft = self._descend(poses, theta, 1e4 * self.compliance)
             found = self._newton_kkt(poses, soft, np.zeros(2), tol, max_iter, max_step)
             if found is None or not self._stable(*found):
@@ -225,18 +278,14 @@ class ElasticaModel:
                 found = self._newton_kkt(poses, firm, np.zeros(2), tol, max_iter, max_step)
             if found is None:
                 raise EquilibriumNotFound("no equilibrium found (Newton and descent failed)")
+            stable = self._stable(*found)
         theta, mu = found
-        return Equilibrium(
-            theta, mu, poses.copy(), self.points(theta, poses[0, :2]), self._stable(theta, mu)
-        )
+        return Equilibrium(theta, mu, poses.copy(), self.points(theta, poses[0, :2]), stable)
 
     def _stable(self, theta: np.ndarray, mu: np.ndarray) -> bool:
-        hess = self._reduced_hessian(theta, mu, self.compliance)
-        try:
-            np.linalg.cholesky(hess)
-        except np.linalg.LinAlgError:
-            return False
-        return True
+        """The reduced Hessian is positive definite (its Cholesky factorisation exists)."""
+        _, info = _dpotrf(self._reduced_hessian(theta, mu, self.compliance), lower=1)
+        return info == 0
 
     def solve_from_points(self, poses: np.ndarray, points: np.ndarray) -> Equilibrium:
         """Continue from a measured shape: the equilibrium it settles to at `poses`."""
@@ -264,7 +313,8 @@ class ElasticaModel:
             )
         )
         for k in range(1, substeps + 1):
-            eq = self.solve(start + change * (k / substeps) if k < substeps else poses, eq.theta)
+            target = start + change * (k / substeps) if k < substeps else poses
+            eq = self.solve(target, eq.theta, eq.mu)  # the last multipliers: fewer Newton steps
         return eq
 
     def softest_mode(self, eq: Equilibrium) -> float:
@@ -277,7 +327,7 @@ class ElasticaModel:
         """How far the end constraint is pulled beyond the cable's length, m (> 0: taut and
         pulled; the stiff end spring is then stretched by this much)."""
         d = eq.poses[1, :2] - eq.poses[0, :2]
-        u = d / max(float(np.linalg.norm(d)), 1e-12)
+        u = d / max(math.sqrt(float(d @ d)), 1e-12)
         return float(-self.compliance * eq.mu @ u)
 
     def jacobian(self, eq: Equilibrium, with_stretch: bool = False):
@@ -285,22 +335,18 @@ class ElasticaModel:
         (x1, y1, x2, ...), poses (x1, y1, phi1, x2, y2, phi2). With `with_stretch`, also the
         gradient (6,) of :meth:`stretch`."""
         theta, mu, ls = eq.theta, eq.mu, self.l_s
-        free = self._free
-        m = free.size
-        _, kkt = self._residual(theta, mu, eq.poses)
+        m = self._m
+        kkt = self._kkt_at(theta, mu)
         s, c = np.sin(theta), np.cos(theta)
         # dF/dg: only phi1 = theta_0, phi2 = theta_{N-2} and the end points enter F.
-        dfdg = np.zeros((m + 2, 6))
-        dfdg[:m, 2] = self._h_theta[free, 0]
-        dfdg[:m, 5] = self._h_theta[free, -1]
-        dfdg[m:, 2] = ls * np.array([-s[0], c[0]])
-        dfdg[m:, 5] = ls * np.array([-s[-1], c[-1]])
-        dfdg[m, 0], dfdg[m + 1, 1] = 1.0, 1.0  # h = ... - (p2 - p1)
-        dfdg[m, 3], dfdg[m + 1, 4] = -1.0, -1.0
-        dz = np.linalg.solve(kkt, -dfdg)
-        dtheta = np.zeros((self.n - 1, 6))
-        dtheta[0, 2] = 1.0
-        dtheta[-1, 5] = 1.0
+        dfdg = self._dfdg_template.copy()
+        dfdg[m, 2], dfdg[m + 1, 2] = -ls * s[0], ls * c[0]
+        dfdg[m, 5], dfdg[m + 1, 5] = -ls * s[-1], ls * c[-1]
+        _, _, dz, info = _dgesv(kkt, dfdg)
+        if info != 0:
+            raise np.linalg.LinAlgError("singular KKT matrix: the equilibrium is at a fold")
+        dz = -dz
+        dtheta = self._dtheta_template.copy()
         dtheta[1:-1] = dz[:m]
         # c_k = p1 + l_s sum_{i<k} e(theta_i)
         jx = -ls * (self._lower * s) @ dtheta
@@ -313,16 +359,22 @@ class ElasticaModel:
         if not with_stretch:
             return jac
         d = eq.poses[1, :2] - eq.poses[0, :2]
-        dist = max(float(np.linalg.norm(d)), 1e-12)
+        dist = max(math.sqrt(float(d @ d)), 1e-12)
         u = d / dist
         dmu = dz[m:]  # (2, 6)
         # stretch = -compliance mu.u ; du/dp2 = (I - u u^T)/dist = -du/dp1
         du = np.zeros((2, 6))
-        proj = (np.eye(2) - np.outer(u, u)) / dist
+        proj = (_EYE2 - u[:, None] * u) / dist
         du[:, 3:5] = proj
         du[:, 0:2] = -proj
         grad = -self.compliance * (u @ dmu + eq.mu @ du)
         return jac, grad
+
+
+# Bound once: the LAPACK wrappers' attribute look-ups show up in the planner's step time.
+_dgesv = lapack.dgesv
+_dpotrf = lapack.dpotrf
+_EYE2 = np.eye(2)
 
 
 def _wrap(angle: float) -> float:

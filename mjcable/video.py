@@ -12,6 +12,7 @@ Off-screen rendering needs an OpenGL backend chosen before mujoco is imported, e
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,19 @@ MARKER_COLOURS: dict[str, tuple[float, float, float, float]] = {
 }
 #: Colours for marker sets with other names, in turn.
 OTHER_COLOURS = ((1.0, 0.3, 0.8, 0.9), (0.6, 0.4, 1.0, 0.9), (1.0, 0.55, 0.0, 0.9))
+
+
+def check_video_path(path: Path, flag: str = "--video") -> Path:
+    """`path` if an MP4 can be written there: a name ending in .mp4 that is not a folder, in a
+    folder that exists or can be made and is writable. Raises ConfigError naming `flag`."""
+    from mjcable.outputs import prepare_output_dir
+
+    if path.suffix.lower() != ".mp4":
+        raise ConfigError(f"{flag}: expected a file name ending in .mp4, got {str(path)!r}")
+    if path.is_dir():
+        raise ConfigError(f"{flag}: {path} is a folder, expected a file name ending in .mp4")
+    prepare_output_dir(path.parent, flag)
+    return path
 
 
 class VideoRecorder:
@@ -52,19 +66,24 @@ class VideoRecorder:
                 raise ConfigError(f"video {name}: expected an even integer >= 16, got {value!r}")
         if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (0 < fps <= 240):
             raise ConfigError(f"video fps: expected a number in (0, 240], got {fps!r}")
-        self.path = Path(path)
+        self.path = check_video_path(Path(path))
         self.fps = float(fps)
         self.width, self.height = width, height
         self.frames = 0
         self._writer: Any = None
         self._quality = quality
 
+    @property
+    def _partial(self) -> Path:
+        """Where the frames go until :meth:`close` renames the finished file to `path`."""
+        return self.path.with_name(f".{self.path.stem}.partial.mp4")
+
     def _open(self) -> None:
         import imageio.v2 as imageio
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = imageio.get_writer(
-            str(self.path),
+            str(self._partial),
             format="FFMPEG",
             mode="I",
             fps=self.fps,
@@ -95,8 +114,9 @@ class VideoRecorder:
     def close(self) -> None:
         """Finish the file (nothing is written if no frame was added)."""
         if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+            writer, self._writer = self._writer, None
+            writer.close()
+            os.replace(self._partial, self.path)
 
     def __enter__(self) -> VideoRecorder:
         return self

@@ -8,11 +8,11 @@ from __future__ import annotations
 import numpy as np
 
 from mjcable.errors import PlantFailure
-from mjcable.geometry import poses_from_shape
+from mjcable.plants.base import Plant
 from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
 
 
-class QuasiStaticPlant:
+class QuasiStaticPlant(Plant):
     def __init__(self, task, **_):
         n = task.cable.points
         self.model = ElasticaModel(
@@ -21,7 +21,7 @@ class QuasiStaticPlant:
             task.plant.joint_factors(n - 2),
             np.full(n - 2, task.plant.natural_curvature),
         )
-        self.g = poses_from_shape(task.initial)
+        self.g = task.grasp_poses()
         self.eq = self.model.solve_from_points(self.g, task.initial)
         self.time = 0.0
 

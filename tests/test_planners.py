@@ -88,3 +88,24 @@ def test_one_arm_cannot_reach_a_target_that_needs_end_one_to_turn():
     s = _run("uideform-tc2", "equilibrium")
     assert not s["success"] and "final error above tolerance" in s["reason"]
     assert s["e_mean_mm"] > 10.0
+
+
+def test_timed_planner_delegates_and_reports_step_times():
+    from mjcable.benchmarks import TimedPlanner, format_planner_rows, resampled
+
+    task = load_task(TASKS / "bideform-tc2.toml")
+    ctx = PlannerContext.from_task(task)
+    timed, plain = TimedPlanner(ctx, inner="equilibrium"), make_planner("equilibrium", ctx)
+    poses = poses_from_shape(task.initial)
+    for p in (timed, plain):
+        p.reset(task.initial, poses)
+    assert np.array_equal(
+        timed.plan(task.initial, poses, task.desired), plain.plan(task.initial, poses, task.desired)
+    )
+    diag = timed.diagnostics()
+    assert len(diag["plan_step_ms"]) == 1 and diag["planner_resyncs"] == 0
+    fine = resampled(task, 20)
+    gaps = np.linalg.norm(np.diff(fine.initial, axis=0), axis=1)
+    assert fine.initial.shape == (20, 2) and np.allclose(gaps, fine.cable.segment_length, rtol=1e-2)
+    text = format_planner_rows([{"planner": "x", "n": 10, "error": "boom"}])
+    assert "failed: boom" in text

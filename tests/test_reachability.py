@@ -144,3 +144,19 @@ def test_oracle_over_seeds_varies_with_the_draw_and_vanishes_without_scatter():
     assert scattered.min() > 0.05 and np.ptp(scattered) > 0.05
     table = seed_table([str(TASKS / "bmdeform-tc5.toml")], mismatch, range(3))
     assert "| bmdeform-tc5 |" in table and "3/3" in table
+
+
+@pytest.mark.parametrize("model", ["mass-spring", "mujoco"])
+def test_the_oracle_follows_a_generated_tasks_path(model):
+    """On its generating model, the oracle reaches a generated task's desired shape (the end of
+    its generating path, one of the oracle's starts) to within 0.01 mm."""
+    from mjcable import benchgen
+
+    tasks, _ = benchgen.make_benchmark(
+        2, 3, setups=("BMDeform",), families=("inversion", "rotation"), model=model
+    )
+    for task in tasks:
+        statics = benchgen.statics_for(task.cable, model).model
+        best = best_error(task, statics)
+        assert best["e_mean_mm"] < 0.01, task.name
+        assert np.linalg.norm(np.array(best["shape"]) - task.desired, axis=1).max() < 1e-5

@@ -108,3 +108,56 @@ def test_taut_cable_pulled_reports_stretch():
     assert abs(model.stretch(taut)) < 1e-12
     pulled = model.solve(np.array([[0.0, 0.0, 0.0], [L + 1e-4, 0.0, 0.0]]), taut.theta)
     assert model.stretch(pulled) == pytest.approx(1e-4, rel=1e-6)
+
+
+def test_kkt_system_with_weights_and_rest_angles_matches_its_definition(rng):
+    # Non-unit weights and rest angles take the general path; F is checked against the energy
+    # gradient written out with the difference operator, K against finite differences of F.
+    k = rng.uniform(0.5, 2.0, N - 2)
+    gamma0 = rng.normal(scale=0.05, size=N - 2)
+    model = ElasticaModel(N, LS, weights=k, rest_angles=gamma0)
+    theta = rng.normal(scale=0.3, size=N - 1)
+    mu = rng.normal(size=2)
+    poses = np.array([[0.01, -0.02, theta[0]], [0.5, 0.1, theta[-1]]])
+    f, kkt = model._residual(theta, mu, poses)
+    d = np.diff(np.eye(N - 1), axis=0)  # (N-2, N-1): (D theta)_j = theta_{j+1} - theta_j
+    grad = d.T @ (k * (d @ theta - gamma0))
+    expect = grad[1:-1] + LS * (np.cos(theta[1:-1]) * mu[1] - np.sin(theta[1:-1]) * mu[0])
+    assert np.allclose(f[: N - 3], expect, rtol=0, atol=1e-14)
+    h = LS * np.array([np.cos(theta).sum(), np.sin(theta).sum()]) - (poses[1, :2] - poses[0, :2])
+    assert np.allclose(f[N - 3 :], h - model.compliance * mu, rtol=0, atol=1e-14)
+    z = np.concatenate([theta[1:-1], mu])
+    fd = np.zeros_like(kkt)
+    for j in range(z.size):
+        dz = np.zeros(z.size)
+        dz[j] = 1e-6
+        out = []
+        for sign in (1.0, -1.0):
+            zz = z + sign * dz
+            th = theta.copy()
+            th[1:-1] = zz[: N - 3]
+            out.append(model._residual(th, zz[N - 3 :], poses)[0])
+        fd[:, j] = (out[0] - out[1]) / 2e-6
+    assert np.abs(fd - kkt).max() < 1e-7
+
+
+def test_jacobian_is_the_same_with_or_without_the_kept_kkt_matrix():
+    model, eq = _bent()
+    kept = model.jacobian(eq, with_stretch=True)  # right after solve: the kept KKT matrix
+    other = model.solve(eq.poses + np.array([[0, 0, 0], [0.01, 0, 0]]), eq.theta)
+    model.jacobian(other)
+    rebuilt = model.jacobian(eq, with_stretch=True)  # built again from eq.theta and eq.mu
+    fresh = ElasticaModel(N, LS).jacobian(eq, with_stretch=True)
+    for a, b in ((kept, rebuilt), (kept, fresh)):
+        assert np.allclose(a[0], b[0], rtol=0, atol=1e-13)
+        assert np.allclose(a[1], b[1], rtol=0, atol=1e-13)
+
+
+def test_continuation_with_warm_multipliers_lands_on_the_cold_start_equilibrium():
+    model, eq = _bent()
+    target = eq.poses + np.array([[0.0, 0.002, 0.01], [-0.003, 0.001, -0.02]])
+    warm = model.continue_to(eq, target)
+    cold = model.solve(target, eq.theta)  # mu starts at zero
+    assert warm.stable and cold.stable
+    assert np.abs(warm.theta - cold.theta).max() < 1e-10
+    assert np.abs(warm.mu - cold.mu).max() < 1e-6 * max(1.0, np.abs(cold.mu).max())

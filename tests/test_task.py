@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -12,7 +13,23 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mjcable.errors import TaskError
-from mjcable.task import Task, find_tasks, load_task, task_from_dict, task_to_toml
+from mjcable.reachability import arclength_weights, chain_statics
+from mjcable.task import (
+    START_TANGENT_ATOL,
+    Cable,
+    Task,
+    find_tasks,
+    load_task,
+    shortest_chord,
+    start_tangent,
+    task_from_dict,
+    task_to_toml,
+)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 
 def _write(tmp_path, text: str, name="t.toml"):
@@ -249,6 +266,177 @@ def test_plant_table_is_read():
     assert np.array_equal(f, task.plant.joint_factors(8))  # seeded
 
 
+# --- shapes from a cable finer than N points ------------------------------------------------
+
+
+def _chain_shape(segments: int, poses, length: float = 0.7, n: int = 10) -> np.ndarray:
+    """The N points, evenly spaced by arc length, of a `segments`-capsule chain's equilibrium."""
+    data = task_dict()
+    data["cable"]["length"], data["cable"]["points"] = length, n
+    data["shape"] = {"initial": straight(n, length), "desired": straight(n, length, 0.01)}
+    statics = chain_statics(task_from_dict(data, "<chain>"), segments)
+    poses = np.array(poses, float)
+    theta0 = np.linspace(poses[0, 2], poses[1, 2], segments)
+    eq = statics.solve(poses, theta0)
+    assert eq.stable
+    return arclength_weights(segments + 1, n) @ eq.points
+
+
+def _chords(points: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.diff(points, axis=0), axis=1) / (0.7 / 9)
+
+
+@pytest.mark.parametrize("segments", [20, 40])
+def test_shapes_from_a_finer_cable_pass(segments):
+    """Sampled by arc length from a strongly bent 20- or 40-capsule chain, chords are up to 5 %
+    short, and a UIDeform desired shape's second point moves: both are accepted."""
+    start = [[0.0, 0.0, 0.3], [0.62, 0.0, -0.3]]
+    bent = [[0.0, 0.0, 0.3], [0.2, 0.1, -2.9]]  # a hairpin: 5.7 % (20) and 4.4 % (40) short
+    initial, desired = _chain_shape(segments, start), _chain_shape(segments, bent)
+    assert _chords(desired).min() < 0.96
+    for setup in ("BIDeform", "UIDeform"):
+        data = task_dict(setup=setup)
+        data["shape"] = {"initial": initial.tolist(), "desired": desired.tolist()}
+        assert np.linalg.norm(desired[1] - initial[1]) > 5e-3
+        task = task_from_dict(data, "x.toml")
+        assert not task.expect_unreachable
+
+
+def test_a_finer_cable_with_its_clamp_turned_is_refused():
+    start = [[0.0, 0.0, 0.3], [0.62, 0.0, -0.3]]
+    turned = [[0.0, 0.0, 0.3 + 2 * START_TANGENT_ATOL], [0.62, 0.0, -0.3]]
+    data = task_dict(setup="UIDeform")
+    data["shape"] = {
+        "initial": _chain_shape(20, start).tolist(),
+        "desired": _chain_shape(20, turned).tolist(),
+    }
+    _bad(data, "shape.desired[1]", "turned by")
+    data["expect_unreachable"] = True
+    assert task_from_dict(data, "x.toml").expect_unreachable
+
+
+@pytest.mark.parametrize("tc", [2, 4, 6])
+def test_shipped_uideform_tasks_that_turn_end_1_need_expect_unreachable(tc):
+    data = tomllib.loads((TASKS / f"uideform-tc{tc}.toml").read_text())
+    assert data.pop("expect_unreachable") is True
+    _bad(data, "shape.desired[1]", "UIDeform holds end 1 fixed")
+
+
+def test_start_tangent_is_exact_on_a_circular_arc():
+    kappa, l_s, phi = 9.0, 0.7 / 9, 0.4
+    s = l_s * np.arange(10)
+    arc = np.c_[np.sin(phi + kappa * s) - np.sin(phi), np.cos(phi) - np.cos(phi + kappa * s)]
+    assert start_tangent(arc / kappa) == pytest.approx(phi, abs=1e-12)
+
+
+def test_shortest_chord_is_the_chord_of_the_tightest_allowed_arc():
+    # A quarter turn per chord binds for the shipped cables: 2 sin(pi/4) / (pi / 2) of l_s.
+    for length in (0.7, 0.5):
+        cable = Cable(length, 10, 0.004, 1e8, 25.0, 0.02)
+        ratio = shortest_chord(cable) / cable.segment_length
+        assert ratio == pytest.approx(2.0 * math.sqrt(2.0) / math.pi, rel=1e-12)
+    # A thick cable: its radius of 5 diameters (0.1 m) binds instead.
+    thick = Cable(0.7, 10, 0.02, 1e8, 25.0, 0.02)
+    assert shortest_chord(thick) == pytest.approx(0.2 * math.sin(0.7 / 9 / 0.2), rel=1e-12)
+
+
+def test_a_chord_too_short_for_any_bending_is_refused():
+    data = task_dict()
+    l_s = 0.7 / 9
+    steps = [l_s] * 9
+    steps[4] = 0.88 * l_s  # shorter than the 90.0 % a quarter turn per chord allows
+    data["shape"]["desired"] = [[x, 0.01] for x in np.concatenate([[0.0], np.cumsum(steps)])]
+    msg = _bad(data, "shape.desired", "points 4 and 5")
+    assert "at least 70.025 mm" in msg
+    steps[4] = 0.91 * l_s  # within the bound: accepted
+    data["shape"]["desired"] = [[x, 0.01] for x in np.concatenate([[0.0], np.cumsum(steps)])]
+    task_from_dict(data, "x.toml")
+
+
+def test_a_cable_crossing_itself_is_refused():
+    """Chords of exactly l_s turning 80 degrees each: spacing is fine, but it loops over itself."""
+    data = task_dict()
+    l_s = 0.7 / 9
+    angles = np.radians(80.0) * np.arange(9)
+    loop = np.vstack([[0.0, 0.0], np.cumsum(l_s * np.c_[np.cos(angles), np.sin(angles)], 0)])
+    data["shape"]["desired"] = (loop + [0.3, 0.0]).tolist()
+    _bad(data, "shape.desired", "crosses itself")
+
+
+# --- the [benchmark] table and shape.initial_poses ---------------------------------------------
+
+
+def _benchmark(**changes) -> dict:
+    table = {
+        "family": "gentle",
+        "model": "mass-spring",
+        "seed": 17,
+        "path_length_m": 0.02,
+        "path_length_rad": 0.0,
+        "max_joint_bend": 0.0,
+        "min_slack": 0.005,
+        "generating_poses": [[0.0, 0.0, 0.0, 0.7, 0.0, 0.0], [0.0, 0.01, 0.0, 0.7, 0.01, 0.0]],
+    }
+    table.update(changes)
+    return table
+
+
+def test_benchmark_table_round_trip(tmp_path):
+    data = task_dict(benchmark=_benchmark())
+    data["shape"]["initial_poses"] = [[0.0, 0.0, 0.01], [0.7, 0.0, -0.02]]
+    task = task_from_dict(data, "x.toml")
+    again = load_task(_write(tmp_path, task_to_toml(task)))
+    assert again.benchmark.to_dict() == task.benchmark.to_dict() == _benchmark()
+    assert np.array_equal(again.initial_poses, task.initial_poses)
+    assert np.array_equal(again.grasp_poses(), [[0.0, 0.0, 0.01], [0.7, 0.0, -0.02]])
+    assert task_from_dict(task_dict(), "x.toml").benchmark is None
+
+
+@pytest.mark.parametrize(
+    "changes, field_text, part",
+    [
+        ({"model": "rubber"}, "benchmark.model", "mass-spring, mujoco"),
+        ({"family": ""}, "benchmark.family", "non-empty"),
+        ({"seed": -2}, "benchmark.seed", ">= 0"),
+        ({"min_slack": 1.0}, "benchmark.min_slack", "< 1"),
+        ({"path_length_m": -0.1}, "benchmark.path_length_m", ">= 0"),
+        ({"colour": 1}, "benchmark.colour", "unknown field"),
+        ({"generating_poses": [[0.0] * 6]}, "benchmark.generating_poses", "at least 2 rows"),
+        ({"generating_poses": [[0.0] * 5] * 2}, "benchmark.generating_poses[0]", "6 numbers"),
+        (
+            {"generating_poses": [[0.0, 0.0, 0.0, 0.7, 0.0, 0.0]] * 2},
+            "benchmark.generating_poses[1]",
+            "desired shape's end",
+        ),
+    ],
+)
+def test_benchmark_table_is_checked(changes, field_text, part):
+    _bad(task_dict(benchmark=_benchmark(**changes)), field_text, part)
+
+
+def test_generating_poses_may_not_move_a_held_coordinate():
+    data = task_dict(setup="BIDeform", benchmark=_benchmark())
+    data["shape"]["desired"] = straight(10, 0.7)
+    data["shape"]["desired"][-1][1] = data["shape"]["desired"][-1][1]  # end 2 may move
+    data["benchmark"]["generating_poses"] = [
+        [0.0, 0.0, 0.0, 0.7, 0.0, 0.0],
+        [0.0, 0.0, 0.1, 0.7, 0.0, 0.0],  # phi1 may turn
+    ]
+    task_from_dict(data, "x.toml")
+    data["benchmark"]["generating_poses"].insert(1, [0.01, 0.0, 0.0, 0.7, 0.0, 0.0])
+    _bad(data, "benchmark.generating_poses[1]", "holds fixed")
+
+
+def test_initial_poses_must_hold_the_initial_shape():
+    data = task_dict()
+    data["shape"]["initial_poses"] = [[0.0, 0.001, 0.0], [0.7, 0.0, 0.0]]
+    _bad(data, "shape.initial_poses[0]", "does not hold")
+    data["shape"]["initial_poses"] = [[0.0, 0.0, 0.0], [0.7, 0.0, 0.8]]  # a quarter turn is
+    _bad(data, "shape.initial_poses[1][2]", "0.785 rad")  # pi/4 from the chord at most
+    data["shape"]["initial_poses"] = [[0.0, 0.0, 0.0]]
+    _bad(data, "shape.initial_poses", "2 rows")
+
+
 def test_cli_bad_task_exits_2_with_one_line(tmp_path, capsys):
     from mjcable.cli import main
 
@@ -301,9 +489,9 @@ _value = st.recursive(
 
 @st.composite
 def _mutated(draw):
-    data = copy.deepcopy(task_dict())
+    data = copy.deepcopy(task_dict(benchmark=_benchmark()) if draw(st.booleans()) else task_dict())
     for _ in range(draw(st.integers(1, 3))):
-        table = draw(st.sampled_from([None, "cable", "shape"]))
+        table = draw(st.sampled_from([None, "cable", "shape", "benchmark"]))
         target = data if table is None else data.get(table, data)
         if not isinstance(target, dict):
             target = data

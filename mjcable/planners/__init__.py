@@ -76,11 +76,13 @@ def bounded_step(context: PlannerContext, jac: np.ndarray, residual: np.ndarray,
     from mjcable.planners.boxls import box_lsq
 
     bound = context.step_bound.ravel()
-    free = bound > 0
+    free = np.flatnonzero(bound > 0)  # integer indices: cheaper than a mask, used three times
+    bound = bound[free]
     dg = np.zeros(6)
-    if free.any():
-        scaled = jac[:, free] * bound[free]
-        damping = reg * float(np.mean(np.sum(scaled * scaled, axis=0)))
-        ones = np.ones(int(free.sum()))
-        dg[free] = bound[free] * box_lsq(scaled, -residual, -ones, ones, damping)
+    if free.size:
+        scaled = jac[:, free] * bound
+        columns = np.sum(scaled * scaled, axis=0)
+        damping = reg * (float(columns.sum()) / columns.size)  # their mean
+        ones = np.ones(free.size)
+        dg[free] = bound * box_lsq(scaled, -residual, -ones, ones, damping)
     return dg.reshape(2, 3)

@@ -3,6 +3,7 @@
 A planner is built from a :class:`~mjcable.planners.PlannerContext` and never sees the plant.
 The runner calls, in this order:
 
+0. :meth:`Planner.perceive` on every measurement (default: occluded points filled in);
 1. :meth:`Planner.reset` with the measured shape after the initial settle and the commanded poses;
 2. :meth:`Planner.profiles` once: the intermediate profiles the run goes through, stage by stage
    (default: Algorithm 1 of the paper, :func:`mjcable.path.generate_path`, from the task's
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from mjcable.path import generate_path
+from mjcable.perception import fill_missing
 
 
 class Planner:
@@ -32,6 +34,12 @@ class Planner:
         """The intermediate profiles (each (N, 2); the last is `desired`). Default: Algorithm 1
         from the task's `initial` shape, with step `lam` (None: 0.5 l_s)."""
         return generate_path(initial, desired, l_s, lam)
+
+    def perceive(self, seen: np.ndarray) -> np.ndarray:
+        """What :meth:`reset` and :meth:`plan` get as `measured`, from what the shape sensor
+        returned (:mod:`mjcable.perception`: noisy points, occluded ones as NaN rows). Default:
+        each missing point filled by linear interpolation along the cable."""
+        return fill_missing(seen)
 
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         """The next commanded poses (2, 3), each coordinate within eta * dt of `poses`."""

@@ -96,7 +96,8 @@ class EquilibriumPlanner(Planner):
         # a few tenths of a second to settle after a move, and correcting the whole error every
         # 10 ms against a shape that is still moving makes the loop ring (seen on mass-spring).
         error = measured - profile
-        closeness = min(1.0, float(np.linalg.norm(error, axis=1).mean()) / self.far)
+        distances = np.sqrt((error * error).sum(axis=1))  # np.linalg.norm(axis=1), cheaper
+        closeness = min(1.0, float(distances.sum()) / distances.size / self.far)
         residual = (self.gain + (self.far_gain - self.gain) * closeness) * error.ravel()
         dg = bounded_step(self.context, jac, residual, self.reg)
         stretch = self.model.stretch(eq)

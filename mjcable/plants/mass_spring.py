@@ -17,8 +17,9 @@ Choices made here
   ``task.plant.joint_factors(N - 2)`` multiply k_b; ``natural_curvature`` is the rest angle of
   every joint. The clamp springs of ``clamp="corrected"`` take the adjacent joint's factor and
   half the rest angle (see :mod:`mjcable.massspring`).
-- The cable starts at rest at ``task.initial``, held at ``geometry.poses_from_shape(initial)``;
-  it is not relaxed first, so a mismatched plant starts moving on the first step.
+- The cable starts at rest at ``task.initial``, held at ``task.grasp_poses()`` (the end chords'
+  poses for the N-point model); it is not relaxed first, so a mismatched plant starts moving on
+  the first step.
 - Steps whose linearisation fails visibly are split by the model (``split_steps`` and
   ``max_split_depth`` in the diagnostics; see deviation 10 in :mod:`mjcable.massspring`).
 - Health after every step: a non-finite state raises ``PlantFailure("diverged: ...")``, a strain
@@ -36,16 +37,30 @@ from typing import Any
 import numpy as np
 
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.geometry import poses_from_shape
 from mjcable.massspring import BENDING_LAWS, CLAMPS, SOLVERS, MassSpringCable, SolveFailure
-from mjcable.plants import checked_target
+from mjcable.plants import Option, checked_target
+from mjcable.plants.base import Plant
 from mjcable.task import Task
 
 _TWO_PI = 2.0 * math.pi
 
 
-class MassSpringPlant:
+class MassSpringPlant(Plant):
     """A mass-spring cable held by two end-effectors (see the module docstring)."""
+
+    #: The keywords of the constructor, checked before it runs (:func:`check_plant_options`).
+    OPTIONS = {
+        "h": Option(float, 0.0, 0.1, low_open=True),
+        "solver": Option(str, choices=tuple(SOLVERS)),
+        "bending_law": Option(str, choices=tuple(BENDING_LAWS)),
+        "clamp": Option(str, choices=tuple(CLAMPS)),
+        "max_strain": Option(float, 0.0, low_open=True),
+    }
+
+    @classmethod
+    def time_step(cls, options: dict[str, Any]) -> float:
+        """Every move lasts a whole number of integrator steps `h`."""
+        return float(options.get("h", 0.01))
 
     def __init__(
         self,
@@ -88,7 +103,7 @@ class MassSpringPlant:
             joint_factors=task.plant.joint_factors(n - 2),
             rest_angle=task.plant.natural_curvature,
         )
-        self._poses = poses_from_shape(task.initial)
+        self._poses = task.grasp_poses()
         self.model.set_state(task.initial, None, self._poses)
         self.time = 0.0
         self._steps = 0

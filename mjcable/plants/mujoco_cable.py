@@ -63,8 +63,9 @@ import numpy as np
 
 from mjcable import mjchain
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.geometry import poses_from_shape, wrap_angle
-from mjcable.plants import checked_target
+from mjcable.geometry import wrap_angle
+from mjcable.plants import SEGMENTS, Option, checked_target
+from mjcable.plants.base import Plant
 from mjcable.task import Task
 
 _GRIPPER_MASS = 100.0  # kg; the weld's reaction barely moves it, and it is reset every step
@@ -89,8 +90,27 @@ def _number(name: str, value: Any, lower: float = 0.0, strict: bool = True) -> f
     return float(value)
 
 
-class MujocoCablePlant:
+class MujocoCablePlant(Plant):
     """The MuJoCo capsule chain with ideal grippers (see the module docstring)."""
+
+    #: The keywords of the constructor, checked before it runs (:func:`check_plant_options`).
+    OPTIONS = {
+        "segments": SEGMENTS,
+        "timestep": Option(float, 0.0, 0.01, low_open=True),
+        "bending_law": Option(str, choices=tuple(mjchain.BENDING_LAWS)),
+        "end_treatment": Option(str, choices=tuple(mjchain.END_TREATMENTS)),
+        "on_table": Option(bool),
+        "friction": Option(float, 0.0),
+        "max_strain": Option(float, 0.0, low_open=True),
+        "damping": Option(float, 0.0, optional=True),
+        "armature": Option(float, 0.0, optional=True),
+        "planar": Option(bool),
+    }
+
+    @classmethod
+    def time_step(cls, options: dict[str, Any]) -> float:
+        """Every move lasts a whole number of physics steps."""
+        return float(options.get("timestep", 0.002))
 
     def __init__(
         self,
@@ -148,7 +168,7 @@ class MujocoCablePlant:
             friction=self.friction,
         )
         self.z = 0.5 * cable.diameter  # the cable's plane
-        self._poses = poses_from_shape(task.initial)
+        self._poses = task.grasp_poses()
         self._drive = self._poses.copy()  # driven poses (angles continuous)
 
         spec = self._build_spec()

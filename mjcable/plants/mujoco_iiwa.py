@@ -60,8 +60,9 @@ import numpy as np
 
 from mjcable import menagerie, mjchain
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.geometry import poses_from_shape, wrap_angle
-from mjcable.plants import checked_target
+from mjcable.geometry import wrap_angle
+from mjcable.plants import SEGMENTS, Option, checked_target
+from mjcable.plants.base import Plant
 from mjcable.task import Task
 
 #: The repository's MJCF folder (our own models; the iiwa comes from the Menagerie).
@@ -600,7 +601,7 @@ class ArmDistance:
 # The plant
 
 
-class MujocoIiwaPlant:
+class MujocoIiwaPlant(Plant):
     """The task's cable as a MuJoCo chain of `segments` capsules held by two iiwa 14 arms.
 
     Options: `segments` (capsules), `ik_rate` (Hz, >= 100, a whole number of physics steps per
@@ -612,6 +613,35 @@ class MujocoIiwaPlant:
     `grace_s` (the unreachable-target test), `max_gap_mm` (largest opening of the end-2 weld
     before the run fails), `camera` (for :meth:`render`), `ik` (:class:`IKSettings`).
     """
+
+    #: The keywords of the constructor, checked before it runs (:func:`check_plant_options`).
+    OPTIONS = {
+        "segments": SEGMENTS,
+        "ik_rate": Option(float, 100.0, 10000.0),
+        "timestep": Option(float, 0.0, 0.01, low_open=True),
+        "on_table": Option(bool),
+        "planar": Option(bool),
+        "friction": Option(float, 0.0),
+        "bending_law": Option(str, choices=tuple(mjchain.BENDING_LAWS)),
+        "end_treatment": Option(str, choices=tuple(mjchain.END_TREATMENTS)),
+        "unreachable_mm": Option(float, 0.0, low_open=True),
+        "unreachable_deg": Option(float, 0.0, low_open=True),
+        "grace_s": Option(float, 0.0),
+        "max_gap_mm": Option(float, 0.0, low_open=True),
+        "camera": Option(str),
+        "ik": Option(None, optional=True),
+    }
+
+    @classmethod
+    def time_step(cls, options: dict[str, Any]) -> float:
+        """Every move lasts a whole number of physics steps (the rest carries over)."""
+        return float(options.get("timestep", 0.002))
+
+    @classmethod
+    def check_resources(cls) -> None:
+        """The Menagerie model must load (raises MenagerieNotFound): checked before a batch
+        starts, not in every worker."""
+        menagerie.iiwa14_xml()
 
     def __init__(
         self,
@@ -745,7 +775,7 @@ class MujocoIiwaPlant:
         self._distance = ArmDistance(m, [[m.geom(n).id for n in proxies[arm]] for arm in ARMS])
 
         # Initial state: IK for the poses the initial shape implies, the chain laid along it.
-        self._commanded = poses_from_shape(task.initial)
+        self._commanded = task.grasp_poses()
         self._cmd_now = self._commanded.copy()
         self.ik.reset(self.ik.seed(self._commanded, near=self.ik.nominal))
         self._bad_since: float | None = None

@@ -1,10 +1,11 @@
 """Physics validation of every cable model against closed-form and reference solutions.
 
 ``mjcable validate --out DIR [--quick]`` calls :func:`run_validation`: the cases of
-:mod:`mjcable.validation.cases` on the mass-spring model and the MuJoCo chain, with both end
-treatments, swept over the resolutions; it writes ``DIR/validation.json`` (the records),
-``DIR/validation.md`` (the table and one section and figure per case) and the figures. The exit
-code is 0 when every judged record passes, 1 otherwise.
+:mod:`mjcable.validation.cases` on the mass-spring model, the MuJoCo chain and (cases 1-4)
+MuJoCo's 1-D flex rod, with both end treatments, swept over the resolutions; it writes
+``DIR/validation.json`` (the records), ``DIR/validation.md`` (the table and one section and
+figure per case) and the figures. The exit code is 0 when every judged record passes, 1
+otherwise.
 
 The references (:mod:`mjcable.validation.references`) are independent of the models: linear beam
 theory, Euler-Bernoulli frequencies and ``scipy.integrate.solve_bvp`` on the planar elastica,
@@ -58,7 +59,11 @@ def collect(
     setup, a shorter time history."""
     say = progress or (lambda _msg: None)
     resolutions = C.QUICK_RESOLUTIONS if quick else C.RESOLUTIONS
-    models = {"mass-spring": C.MassSpringModel(), "mujoco": C.MujocoChainModel()}
+    models = {
+        "mass-spring": C.MassSpringModel(),
+        "mujoco": C.MujocoChainModel(),
+        "mujoco-flex": C.FlexRodModel(),
+    }
     records: list[dict[str, Any]] = []
     timing: dict[str, float] = {}
     t_all = time.perf_counter()
@@ -117,7 +122,7 @@ def collect(
 
     say("bending laws")
     t0 = time.perf_counter()
-    records.extend(C.bending_law_records(models))
+    records.extend(C.bending_law_records({k: models[k] for k in ("mass-spring", "mujoco")}))
     timing["case 7"] = time.perf_counter() - t0
 
     tasks = C.shipped_tasks(limit=3 if quick else None)

@@ -55,6 +55,7 @@ from scipy.signal import find_peaks
 from mjcable import mjchain
 from mjcable.geometry import poses_from_shape, resample_by_arclength, wrap_angle
 from mjcable.massspring import MassSpringCable
+from mjcable.plants import mujoco_flex as flexrod
 from mjcable.task import Cable
 from mjcable.validation import references as ref
 
@@ -438,7 +439,192 @@ def fit_frequencies(t: np.ndarray, y: np.ndarray, count: int) -> np.ndarray:
     return np.sort(fit.x)
 
 
-MODELS = {"mass-spring": MassSpringModel, "mujoco": MujocoChainModel}
+class FlexRodModel:
+    """MuJoCo's 1-D flex rod (:mod:`mjcable.plants.mujoco_flex`) on :data:`VALIDATION_CABLE`
+    with n elements (spacing L / n; "paper" ends: the first edge rigid in the clamp,
+    "corrected": a ghost vertex GHOST h behind the clamp).
+
+    Statics are simulated to rest like the chain's: ``discrete`` integrator (the only implicit
+    one that takes rod elasticity), Rayleigh damping b = tau = 2 / omega_1 of the cantilever
+    (every mode critically damped or more). The edges are kept at length by a soft equality
+    whose residual grows as (timestep x highest rod frequency)^2 times the axial force
+    (measured: strain 8e-3 at n = 80 with steps of tau / 10), so the steps are tau / (20 n) and
+    the equality's time constant a tenth of a step (strain < 1e-6; ``last_strain``)."""
+
+    name = "mujoco-flex"
+
+    def __init__(self, cable: Cable = VALIDATION_CABLE, stiffness_factor: float = 1.0):
+        self.cable = cable
+        self.stiffness_factor = float(stiffness_factor)
+        self.last_settle: SettleInfo | None = None
+        self.last_strain = 0.0
+
+    def params(self, n: int, end: str, law: str, **over: Any) -> flexrod.RodParams:
+        factor = (3.0 if law == "paper" else 1.0) * self.stiffness_factor
+        cable = replace(self.cable, youngs_modulus=self.cable.youngs_modulus * factor)
+        return flexrod.RodParams.from_cable(cable, elements=int(n), end_treatment=end, **over)
+
+    def spacing(self, n: int, end: str) -> float:
+        return self.cable.length / int(n)
+
+    def arc_lengths(self, n: int, end: str) -> np.ndarray:
+        return np.arange(int(n) + 1) * self.spacing(n, end)
+
+    def _tau(self, law: str) -> float:
+        ei = self.cable.bending_rigidity * (3.0 if law == "paper" else 1.0) * self.stiffness_factor
+        w1 = ref.cantilever_frequencies(ei, self.cable.linear_density, self.cable.length, 1)[0]
+        return 2.0 / w1
+
+    def _build(self, p, dt: float, held: bool = False, integrator: str = "discrete"):
+        spec = mujoco.MjSpec()
+        spec.modelname = "mjcable_validation_flex"
+        opt = spec.option
+        opt.timestep = dt
+        opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+        opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+        opt.gravity = [0.0, 0.0, 0.0]
+        end = None
+        if held:  # a heavy holder on an x slide, at x = L in qpos0 (a straight rest rod)
+            body = spec.worldbody.add_body(name="holder", pos=[self.cable.length, 0.0, 0.0])
+            body.mass = 100.0
+            body.inertia = [1.0, 1.0, 1.0]
+            body.explicitinertial = True
+            body.add_joint(name="holder_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+            end = "holder"
+        handles = flexrod.add_rod(spec, p, "world", end)
+        model = spec.compile()
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        return model, data, handles
+
+    def _static(self, n: int, end: str, law: str, held: bool):
+        tau = self._tau(law)
+        dt = 4.0 * tau / int(n) ** 2
+        p = self.params(n, end, law, damping=tau, edge_timeconst=0.1 * dt)
+        return (*self._build(p, dt, held=held), tau)
+
+    def _settle(self, model, data, handles, tau, force=None, hold=None, max_tau=100.0):
+        rod = np.concatenate(
+            [
+                model.joint(f"{b}_{c}").dofadr
+                for b in handles.vertex_bodies
+                if b not in ("world", "holder")
+                for c in "xyz"
+            ]
+        )
+        if force is not None:
+            data.xfrc_applied[model.body(handles.vertex_bodies[-1]).id, :2] = force
+        steps, chunk = 0, 20
+        limit = int(max_tau * tau / model.opt.timestep)
+        residual = math.inf
+        while steps < limit:
+            for _ in range(chunk):
+                if hold is not None:  # the holder stays put
+                    data.qpos[hold[0]], data.qvel[hold[1]] = hold[2], 0.0
+                mujoco.mj_step(model, data)
+            steps += chunk
+            residual = float(np.abs(data.qvel[rod]).max()) * tau
+            if residual < 1e-10:
+                break
+        if hold is not None:
+            data.qpos[hold[0]], data.qvel[hold[1]] = hold[2], 0.0
+        mujoco.mj_forward(model, data)
+        warned = [
+            mujoco.mjtWarning(i).name for i in range(len(data.warning)) if data.warning[i].number
+        ]
+        if warned or not residual < 1e-8:
+            raise RuntimeError(
+                f"MuJoCo flex rod did not settle in {steps} steps ({residual:.3g}; {warned})"
+            )
+        pts = flexrod.rod_vertices(model, data, handles)[:, :2]
+        lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        self.last_strain = float(np.abs(lengths / handles.params.spacing - 1.0).max())
+        self.last_settle = SettleInfo(steps, residual)
+        return pts
+
+    def cantilever(self, n: int, end: str, law: str, load: tuple[float, float]) -> np.ndarray:
+        model, data, h, tau = self._static(n, end, law, held=False)
+        L, ei = self.cable.length, self.cable.bending_rigidity
+        return self._settle(model, data, h, tau, force=np.asarray(load, float) * ei / L**2)
+
+    def buckled(self, n: int, end: str, law: str, compression: float) -> tuple[np.ndarray, dict]:
+        model, data, h, tau = self._static(n, end, law, held=True)
+        L, p = self.cable.length, h.params
+        s = np.linspace(0.0, 1.0, 201)
+        guess = L * np.c_[(1 - compression) * s, 0.15 * (1 - np.cos(2 * np.pi * s))]
+        start, rest = flexrod.layout(p, guess), p.reference()
+        for i, body in enumerate(h.vertex_bodies):
+            if body not in ("world", "holder"):
+                adr = model.joint(f"{body}_x").qposadr[0]
+                data.qpos[adr : adr + 2] = start[i] - rest[i]
+        j = model.joint("holder_x")
+        pts = self._settle(model, data, h, tau, hold=(j.qposadr[0], j.dofadr[0], -compression * L))
+        return pts, {"strain": self.last_strain}
+
+    def linear_system(self, n: int, end: str, law: str) -> tuple[np.ndarray, np.ndarray]:
+        """(K, M) of the straight cantilever on the free vertices' transverse (y) DoFs: MuJoCo's
+        mass matrix and the central difference of its passive force (damping off). In linear
+        theory the axial DoFs decouple (and the edges' equality holds them)."""
+        p = self.params(n, end, law, damping=0.0)
+        model, data, h = self._build(p, 1e-3)
+        ys = np.array([model.joint(f"{b}_y").dofadr[0] for b in h.vertex_bodies if b != "world"])
+        full = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, full)
+        q0 = data.qpos.copy()
+        K = np.zeros((ys.size, ys.size))
+        eps = 1e-7
+        for col, i in enumerate(ys):
+            f = []
+            for sgn in (1.0, -1.0):
+                data.qpos[:] = q0
+                data.qpos[i] += sgn * eps  # slide joints: qpos and dof indices agree
+                mujoco.mj_forward(model, data)
+                f.append(data.qfrc_passive[ys].copy())
+            K[:, col] = -(f[0] - f[1]) / (2 * eps)
+        return 0.5 * (K + K.T), full[np.ix_(ys, ys)]
+
+    def frequencies(self, n: int, end: str, law: str, modes: int = 2) -> np.ndarray:
+        K, M = self.linear_system(n, end, law)
+        return np.sqrt(eigh(K, M, eigvals_only=True)[:modes])
+
+    def simulated_frequencies(
+        self, n: int, end: str, law: str, periods: float = 10.0, modes: int = 2
+    ) -> tuple[np.ndarray, dict]:
+        """Frequencies (rad/s) fitted to the simulated tip history, damping off: ``Euler`` (the
+        rod's forces explicit, no numerical damping) at 0.5 / omega_max, released from the
+        linear static deflection of a small tip load."""
+        K, M = self.linear_system(n, end, law)
+        w_max = float(np.sqrt(eigh(K, M, eigvals_only=True)[-1]))
+        dt = 0.5 / w_max
+        p = self.params(n, end, law, damping=0.0, edge_timeconst=2 * dt)
+        model, data, h = self._build(p, dt, integrator="Euler")
+        L, ei = self.cable.length, self.cable.bending_rigidity
+        P = SMALL_LOAD * ei / L**2
+        rest = p.reference()
+        for i, body in enumerate(h.vertex_bodies):
+            if body != "world":
+                x = rest[i, 0]
+                data.qpos[model.joint(f"{body}_y").qposadr[0]] = -P * x**2 * (3 * L - x) / (6 * ei)
+        mujoco.mj_forward(model, data)
+        tip = model.body(h.vertex_bodies[-1]).id
+        w_ref = ref.cantilever_frequencies(ei, p.linear_density, L, 1)[0]
+        period = 2 * math.pi / w_ref
+        stride = max(1, int(period / (1200 * dt)))
+        samples = int(periods * period / (dt * stride))
+        y = np.empty(samples)
+        for i in range(samples):
+            mujoco.mj_step(model, data, nstep=stride)
+            y[i] = data.xpos[tip, 1]
+        t = dt * stride * np.arange(1, samples + 1)
+        w = fit_frequencies(t, y, modes + 1)
+        return w[:modes], {"timestep": dt, "samples": samples, "simulated_s": float(t[-1])}
+
+
+MODELS = {
+    "mass-spring": MassSpringModel,
+    "mujoco": MujocoChainModel,
+    "mujoco-flex": FlexRodModel,
+}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -25,6 +25,8 @@ _STYLE = {
     ("mass-spring", "paper"): dict(color="tab:blue", ls="--", marker="s", mfc="none"),
     ("mujoco", "corrected"): dict(color="tab:orange", ls="-", marker="o"),
     ("mujoco", "paper"): dict(color="tab:orange", ls="--", marker="s", mfc="none"),
+    ("mujoco-flex", "corrected"): dict(color="tab:green", ls="-", marker="^"),
+    ("mujoco-flex", "paper"): dict(color="tab:green", ls="--", marker="v", mfc="none"),
 }
 
 _SWEPT = (
@@ -82,7 +84,7 @@ def summary_table(records: list[dict], resolutions: list[int]) -> str:
     )
     lines = []
     for case in _SWEPT:
-        for model in ("mass-spring", "mujoco"):
+        for model in ("mass-spring", "mujoco", "mujoco-flex"):
             for end in ("paper", "corrected"):
                 rs = [
                     r
@@ -342,7 +344,11 @@ def markdown(records: list[dict], meta: dict, figs: dict[str, str]) -> str:
         "spacing L / N with paper ends, L / (N - 1) with corrected ones). Errors are relative "
         "(cases 1, 4) or fractions of L (cases 2, 3). Continuum bending law (k = E I / l) "
         "throughout except case 7. Bounds apply at N = 20 to the corrected ends; the paper's "
-        "discretisation (first segment rigid in the clamp, eqs. 6-7) is reported beside.\n"
+        "discretisation (first segment rigid in the clamp, eqs. 6-7) is reported beside. "
+        "mujoco-flex is MuJoCo's own 1-D flex rod (discrete elastic rod, edges held at length by "
+        "its edge equality) with N elements, spacing L / N; its corrected clamp has a ghost "
+        "vertex just behind the clamped end (`mjcable/plants/mujoco_flex.py`), its paper clamp "
+        "holds the first edge rigid; cases 1-4 only.\n"
     )
     md.append("## Summary\n")
     md.append(summary_table(records, res))

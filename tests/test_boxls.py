@@ -1,0 +1,68 @@
+"""The bounded least-squares solver of the planners' per-step problems, against brute force."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from mjcable.planners.boxls import box_lsq
+
+
+def _brute_force(a, b, lo, hi, reg):
+    """Exact minimiser by enumerating every active set (each unknown at lo, free or at hi):
+    the objective is strictly convex, so the best feasible stationary point is the answer."""
+    n = a.shape[1]
+    hess = a.T @ a + reg * np.eye(n)
+    rhs = a.T @ b
+    best, best_x = np.inf, None
+    for kinds in itertools.product((-1, 0, 1), repeat=n):
+        x = np.where(np.array(kinds) < 0, lo, np.where(np.array(kinds) > 0, hi, 0.0))
+        free = np.array(kinds) == 0
+        if free.any():
+            r = rhs[free] - hess[np.ix_(free, ~free)] @ x[~free]
+            x[free] = np.linalg.solve(hess[np.ix_(free, free)], r)
+        if np.any(x < lo - 1e-12) or np.any(x > hi + 1e-12):
+            continue
+        value = np.sum((a @ x - b) ** 2) + reg * x @ x
+        if value < best:
+            best, best_x = value, x
+    return best_x
+
+
+def test_box_lsq_matches_brute_force_with_active_bounds(rng):
+    active = 0
+    for _ in range(150):
+        n = int(rng.integers(1, 6))
+        a = rng.normal(size=(int(rng.integers(n, 14)), n))
+        b = 3.0 * rng.normal(size=a.shape[0])
+        lo, hi = -rng.uniform(0.05, 1, n), rng.uniform(0.05, 1, n)
+        reg = float(rng.choice([0.0, 1e-3, 0.5]))
+        x = box_lsq(a, b, lo, hi, reg)
+        ref = _brute_force(a, b, lo, hi, reg)
+        assert np.abs(x - ref).max() < 1e-9
+        active += bool(np.any((x == lo) | (x == hi)))
+    assert active > 50  # the active-set path, not only the unconstrained shortcut, was tested
+
+
+def test_box_lsq_returns_the_unconstrained_minimiser_inside_the_box(rng):
+    a = rng.normal(size=(20, 6))
+    b = 1e-3 * rng.normal(size=20)
+    x = box_lsq(a, b, -np.ones(6), np.ones(6), 1e-3)
+    ref = np.linalg.solve(a.T @ a + 1e-3 * np.eye(6), a.T @ b)
+    assert np.abs(ref).max() < 1.0
+    assert np.allclose(x, ref, rtol=0, atol=1e-14)
+
+
+def test_box_lsq_with_a_singular_normal_matrix(rng):
+    # Two equal columns and no damping: the free block is singular; any minimiser will do.
+    a = rng.normal(size=(10, 3))
+    a[:, 2] = a[:, 1]
+    b = 5.0 * rng.normal(size=10)
+    lo, hi = -np.ones(3), np.ones(3)
+    x = box_lsq(a, b, lo, hi)
+    assert np.all(x >= lo) and np.all(x <= hi)
+    # The same problem with the twin columns merged (their sum bounded by [-2, 2]).
+    merged = box_lsq(a[:, :2] * [1.0, 2.0], b, -np.ones(2), np.ones(2))
+    best = np.sum((a[:, :2] * [1.0, 2.0] @ merged - b) ** 2)
+    assert np.sum((a @ x - b) ** 2) <= best + 1e-9

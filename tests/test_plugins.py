@@ -1,0 +1,90 @@
+"""Planners and plants from outside the package: the README's example, run from a module in a
+temporary folder, and the errors for bad plugin paths."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import REPO, TASKS
+
+from mjcable.errors import ConfigError
+from mjcable.plugins import resolve
+
+
+def _readme_example() -> str:
+    text = (REPO / "README.md").read_text()
+    section = text.split("### Bring your own planner", 1)[1]
+    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def test_the_readme_planner_runs_from_outside_the_package(tmp_path):
+    code = _readme_example()
+    assert len(code.strip().splitlines()) < 30
+    (tmp_path / "my_planner.py").write_text(code)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mjcable",
+            "run",
+            str(TASKS / "bideform-tc1.toml"),
+            "--planner",
+            "my_planner:Straight",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    result = json.loads((out / "result.json").read_text())
+    # Holding the grippers at the desired shape's end poses reaches an equilibrium shape.
+    assert result["planner"] == "my_planner:Straight" and result["e_mean_mm"] < 0.2
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("nosuchname", "unknown name 'nosuchname'"),
+        ("no_such_module_xyz:Cls", "cannot import 'no_such_module_xyz'"),
+        ("json:NoSuchClass", "'json' has no class 'NoSuchClass'"),
+        ("json:JSONDecoder", "is not a mjcable.planners.base.Planner subclass"),
+        (":Cls", "expected package.module:Class"),
+    ],
+)
+def test_bad_plugin_paths_get_one_line_naming_what_was_expected(spec, message):
+    from mjcable.planners import PLANNERS
+    from mjcable.planners.base import Planner
+
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        resolve(spec, PLANNERS, "mjcable.planners", "--planner", Planner)
+
+
+def test_a_bad_plugin_on_the_command_line_exits_2(tmp_path, capsys):
+    from mjcable.cli import main
+
+    code = main(
+        [
+            "run",
+            str(TASKS / "bideform-tc1.toml"),
+            "--planner",
+            "json:JSONDecoder",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and "--planner" in err and "Traceback" not in err
+    assert not Path(tmp_path / "o" / "result.json").exists()
