@@ -58,7 +58,10 @@ class Job:
         variant = ""
         if self.mismatch:
             variant = "__mismatch" + (f"-seed{self.mismatch_seed}" if self.mismatch_seed else "")
-        return f"{stem}__{self.model}__{self.planner}{variant}"
+        seen = self.config.get("perception")
+        if seen is not None and not seen.exact:
+            variant += f"__noise{seen.noise_mm:g}mm-occluded{seen.occluded}-seed{seen.seed}"
+        return f"{stem}__{self.model}__{safe_name(self.planner)}{variant}"
 
     def key(self) -> str:
         """What a finished run must match to be resumed: the job and its task file's contents

@@ -35,6 +35,7 @@ import numpy as np
 from mjcable.batch import Job, run_batch
 from mjcable.errors import ConfigError
 from mjcable.outputs import write_bytes_atomic, write_json_atomic, write_text_atomic
+from mjcable.perception import Perception
 from mjcable.task import find_tasks, load_task, tomllib
 
 #: Difficulty measures kept in a task's [benchmark] table, with the axis label of their plot.
@@ -59,7 +60,10 @@ CSV_KEYS = [
     "e_std_mm",
     "oracle_e_mean_mm",
     "gap_to_oracle_mm",
+    "noise_mm",
+    "occluded",
     *DIFFICULTY,
+    "plan_time_s",
     "time_to_last_stage_s",
     "sim_time_s",
     "wall_time_s",
@@ -94,17 +98,25 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def make_jobs(tasks: list[TaskInfo], models, planners, config: dict[str, Any]) -> list[Job]:
+def make_jobs(
+    tasks: list[TaskInfo],
+    models,
+    planners,
+    config: dict[str, Any],
+    perceptions: list[Perception] | None = None,
+) -> list[Job]:
+    """Every task x model x planner x perception (default: exact points only)."""
     jobs = []
     for info in tasks:
         for model in models:
             for planner in planners:
-                options = dict(config)
-                if model == "mass-spring":
-                    options["plant_options"] = {
-                        k: v for k, v in options["plant_options"].items() if k != "segments"
-                    }
-                jobs.append(Job(info.path, model, planner, False, options, 0))
+                for seen in perceptions or [Perception()]:
+                    options = {**config, "perception": seen}
+                    if model == "mass-spring":
+                        options["plant_options"] = {
+                            k: v for k, v in options["plant_options"].items() if k != "segments"
+                        }
+                    jobs.append(Job(info.path, model, planner, False, options, 0))
     return jobs
 
 
@@ -121,8 +133,10 @@ def run_benchmark(
     resume: bool = False,
     plots: bool = False,
     quiet: bool = False,
+    perceptions: list[Perception] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the benchmark and write its tables and report; returns one row per run."""
+    """Run the benchmark and write its tables and report; returns one row per run. With
+    `perceptions`, every run is repeated for each (noise, occlusion) setting."""
     paths = find_tasks(tasks_dir)
     if not paths:
         raise ConfigError(f"--tasks: no *.toml files in {tasks_dir}")
@@ -133,7 +147,7 @@ def run_benchmark(
     clash = next((v for v in names.values() if len(v) > 1), None)
     if clash:
         raise ConfigError(f"--tasks: two task files share the name: {', '.join(clash)}")
-    job_list = make_jobs(infos, models, planners, config)
+    job_list = make_jobs(infos, models, planners, config, perceptions)
     start = time.perf_counter()
     summaries = run_batch(
         job_list,
@@ -148,7 +162,7 @@ def run_benchmark(
     )
     wall = time.perf_counter() - start
     by_path = {info.path: info for info in infos}
-    rows = [flat_row(s, by_path[j.task_path]) for j, s in zip(job_list, summaries, strict=True)]
+    rows = [flat_row(s, by_path[j.task_path], j) for j, s in zip(job_list, summaries, strict=True)]
     write_tables(out, rows)
     figures = plot_figures(out, rows)
     worst = worst_runs(out, rows, job_list, summaries)
@@ -157,9 +171,12 @@ def run_benchmark(
     return rows
 
 
-def flat_row(summary: dict[str, Any], info: TaskInfo) -> dict[str, Any]:
+def flat_row(summary: dict[str, Any], info: TaskInfo, job: Job) -> dict[str, Any]:
     row: dict[str, Any] = {k: summary.get(k) for k in CSV_KEYS}
     row["task"], row["setup"], row["family"] = info.name, info.setup, info.family
+    seen = job.config.get("perception") or Perception()
+    row["noise_mm"], row["occluded"] = seen.noise_mm, seen.occluded
+    row["plan_time_s"] = summary.get("route_plan_time_s")  # the route planner's search
     row.update({k: info.difficulty.get(k) for k in DIFFICULTY})
     oracle = (summary.get("oracle_best") or {}).get("e_mean_mm")
     row["oracle_e_mean_mm"] = oracle
@@ -237,6 +254,21 @@ def ranking_table(rows: list[dict[str, Any]]) -> str:
                 f"{_f(_median(r['e_mean_mm'] for r in prs), 3)} | "
                 f"{_f(_median(r['gap_to_oracle_mm'] for r in prs), 3)} |"
             )
+    return "\n".join(lines) + "\n"
+
+
+def perception_table(rows: list[dict[str, Any]]) -> str:
+    """Success per model x planner against the perception noise and occlusion (only where more
+    than one setting ran)."""
+    settings = sorted({(r["noise_mm"], r["occluded"]) for r in rows})
+    if len(settings) < 2:
+        return ""
+    head = " | ".join(f"noise {n:g} mm, {k} hidden" for n, k in settings)
+    lines = [f"| model | planner | {head} |", "|---|---|" + "---|" * len(settings)]
+    for (model, planner), rs in sorted(_groups(rows, "model", "planner").items()):
+        by = _groups(rs, "noise_mm", "occluded")
+        cells = [_rate_cell(by[s]) if s in by else "-" for s in settings]
+        lines.append(f"| {model} | {planner} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -342,6 +374,19 @@ def worst_runs(out: Path, rows, jobs: list[Job], summaries, count: int = 10) -> 
     return lines
 
 
+def plan_time_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """The route planner's initial plan time per model (median and largest), if it ran."""
+    lines = []
+    for (model, planner), rs in sorted(_groups(rows, "model", "planner").items()):
+        times = [r["plan_time_s"] for r in rs if _finite(r.get("plan_time_s"))]
+        if times:
+            lines.append(
+                f"- {model} / {planner}: initial plan {np.median(times):.2f} s median, "
+                f"{max(times):.2f} s largest, over {len(times)} runs"
+            )
+    return ["## Planning time", "", *lines, ""] if lines else []
+
+
 def report_markdown(rows, models, planners, wall, engine, jobs, figures, worst, tasks_dir) -> str:
     n_tasks = len({r["task"] for r in rows})
     failed = [r for r in rows if not r["success"]]
@@ -366,6 +411,20 @@ def report_markdown(rows, models, planners, wall, engine, jobs, figures, worst, 
         "## Planners ranked per model and family",
         "",
         ranking_table(rows),
+        *(
+            [
+                "## Success against perception noise and occlusion",
+                "",
+                "Noise: sigma per coordinate of every point the planner sees; hidden: interior "
+                "points missing from every measurement (filled by the planner's `perceive`). "
+                "Metrics on the true shape.",
+                "",
+                perception_table(rows),
+            ]
+            if perception_table(rows)
+            else []
+        ),
+        *plan_time_lines(rows),
         "## Figures",
         "",
         *[f"![{name}]({name})" for name in figures],

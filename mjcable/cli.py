@@ -144,6 +144,28 @@ def _names(allowed: list[str], what: str, group: str = ""):
     return parse
 
 
+def _number_list(minimum: float, name: str, whole: bool = False):
+    """A comma-separated list of numbers >= minimum (whole numbers with `whole`)."""
+
+    def parse(text: str) -> list:
+        values = []
+        for part in text.split(","):
+            try:
+                value = int(part) if whole else float(part)
+            except ValueError:
+                value = None
+            if value is None or not math.isfinite(value) or value < minimum:
+                kind = "whole numbers" if whole else "numbers"
+                raise argparse.ArgumentTypeError(
+                    f"expected comma-separated {kind} >= {minimum:g}, got {text!r}"
+                )
+            values.append(value)
+        return sorted(set(values))
+
+    parse.__name__ = name
+    return parse
+
+
 def _key_value(text: str) -> tuple[str, Any]:
     if "=" not in text:
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
@@ -157,7 +179,9 @@ def _key_value(text: str) -> tuple[str, Any]:
     return key.strip(), value
 
 
-def _add_run_options(p: argparse.ArgumentParser, mismatch: bool = True) -> None:
+def _add_run_options(
+    p: argparse.ArgumentParser, mismatch: bool = True, perception: bool = True
+) -> None:
     if mismatch:
         p.add_argument(
             "--mismatch-seed",
@@ -192,6 +216,22 @@ def _add_run_options(p: argparse.ArgumentParser, mismatch: bool = True) -> None:
         metavar="KEY=VALUE",
         help="extra keyword for the plant (repeatable)",
     )
+    if perception:
+        p.add_argument(
+            "--noise-mm",
+            type=_non_negative,
+            default=0.0,
+            help="Gaussian noise (sigma, mm) on every point the planner sees (0)",
+        )
+        p.add_argument(
+            "--occluded",
+            type=_seed,
+            default=0,
+            help="interior points missing from every measurement the planner sees (0)",
+        )
+    p.add_argument(
+        "--perception-seed", type=_seed, default=0, help="seed of the noise and occlusion (0)"
+    )
 
 
 def _config_overrides(args) -> dict[str, Any]:
@@ -200,6 +240,8 @@ def _config_overrides(args) -> dict[str, Any]:
         plant_options["segments"] = args.segments
     if args.solver is not None:
         plant_options["solver"] = args.solver
+    from mjcable.perception import Perception
+
     return {
         "lam": args.lam,
         "dt": args.dt,
@@ -207,6 +249,9 @@ def _config_overrides(args) -> dict[str, Any]:
         "max_sim_s": args.max_sim_time,
         "max_wall_s": args.max_wall_time,
         "plant_options": plant_options,
+        "perception": Perception(
+            getattr(args, "noise_mm", 0.0), getattr(args, "occluded", 0), args.perception_seed
+        ),
     }
 
 
@@ -321,7 +366,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="skip jobs already done in --out")
     p.add_argument("--plots", action="store_true", help="also write every run's figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    _add_run_options(p, mismatch=False)
+    p.add_argument(
+        "--noise-levels",
+        type=_number_list(0.0, "noise-levels"),
+        default=[0.0],
+        help="comma-separated perception noise sigmas in mm, each a run (default 0)",
+    )
+    p.add_argument(
+        "--occlusion-levels",
+        type=_number_list(0, "occlusion-levels", whole=True),
+        default=[0],
+        help="comma-separated counts of hidden interior points, each a run (default 0)",
+    )
+    _add_run_options(p, mismatch=False, perception=False)
 
     p = sub.add_parser("validate", help="physics validation of every cable model")
     p.add_argument("--out", type=Path, required=True)
@@ -610,6 +667,15 @@ def cmd_benchmark(args) -> int:
         check_plant_options(model, options)
         check_plant_resources(model)
     out = prepare_output_dir(args.out)
+    from mjcable.perception import Perception
+
+    perceptions = [
+        Perception(noise, hidden, args.perception_seed)
+        for noise in args.noise_levels
+        for hidden in args.occlusion_levels
+    ]
+    for seen in perceptions:
+        seen.validate(5)  # the fewest points a task may have; each task is checked again
     rows = run_benchmark(
         args.tasks,
         args.models,
@@ -622,6 +688,7 @@ def cmd_benchmark(args) -> int:
         resume=args.resume,
         plots=args.plots,
         quiet=args.quiet,
+        perceptions=perceptions,
     )
     ok = sum(r["success"] for r in rows)
     crashed = sum(1 for r in rows if str(r.get("reason") or "").startswith(("crashed", "worker")))

@@ -24,6 +24,7 @@ from mjcable.task import Task
 PLANNERS: dict[str, str] = {
     "paper": "mjcable.planners.paper:PaperPlanner",
     "equilibrium": "mjcable.planners.equilibrium:EquilibriumPlanner",
+    "jacobian": "mjcable.planners.jacobian:JacobianPlanner",
 }
 
 #: Table 1 of the paper: 0.03 m/s and 0.08 rad/s for each end-effector.

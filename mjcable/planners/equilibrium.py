@@ -66,6 +66,18 @@ class EquilibriumPlanner(Planner):
         self.eq = self.model.solve_from_points(poses, measured)
         self.resyncs = 0
 
+    def perceive(self, seen: np.ndarray) -> np.ndarray:
+        """Occluded points (NaN rows) are taken from the model's prediction of the cable at the
+        poses just reached (its tracked equilibrium), which follows a bent cable where a
+        straight interpolation between the neighbours would cut the corner; before the first
+        plan, by interpolation (the base class)."""
+        missing = np.isnan(seen).any(axis=1)
+        if not missing.any() or self.eq is None:
+            return super().perceive(seen)
+        filled = np.array(seen, float)
+        filled[missing] = self.eq.points[missing]
+        return filled
+
     def diagnostics(self) -> dict:
         return {"planner_resyncs": self.resyncs}
 
