@@ -367,6 +367,7 @@ def add_chain(
     params: ChainParams,
     points: np.ndarray | None = None,
     *,
+    end_angles: tuple[float, float] | None = None,
     holder: str | None = None,
     prefix: str = "cable",
     rgba: tuple[float, float, float, float] = (0.85, 0.45, 0.1, 1.0),
@@ -376,7 +377,8 @@ def add_chain(
     """Add the cable chain to `spec` under `parent` (an ``MjsBody``) and return its names.
 
     `points` (K, 2), optional: a planar polyline (any frame, e.g. the task's initial N points)
-    whose shape becomes :attr:`ChainHandles.initial_angles` (see :func:`layout_angles`);
+    whose shape becomes :attr:`ChainHandles.initial_angles` (see :func:`layout_angles`; the end
+    capsules along `end_angles`, the grippers' phi, default the polyline's end chords);
     call :func:`set_shape` after compiling to put the chain in it (until then, after
     ``mj_resetData``, the chain is in its rest shape). `holder`: name of the body that holds
     end 2; the last capsule is welded to it. None leaves the tip free (a cantilever).
@@ -465,7 +467,9 @@ def add_chain(
         eq.solimp = list(p.weld_solimp)
 
     initial = (
-        () if points is None else tuple(float(a) for a in joint_angles(layout_angles(p, points)))
+        ()
+        if points is None
+        else tuple(float(a) for a in joint_angles(layout_angles(p, points, end_angles)))
     )
     return ChainHandles(
         prefix=prefix,

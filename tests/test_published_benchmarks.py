@@ -3,6 +3,9 @@ from its seed, byte for byte (the whole set takes about 30 s to make; see benchm
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import pytest
 from conftest import REPO
 
@@ -28,3 +31,19 @@ def test_a_published_set_is_its_generator_output(name):
             made.task
         )
         assert (folder / f"{task_name}.toml").read_text() == expected
+
+
+def test_a_chain_task_starts_where_its_file_says_on_the_mujoco_plant():
+    """Chain-made tasks hold their ends at `initial_poses`, not along the end chords: the plant
+    lays its chain with the end capsules at those angles and starts on the task's shape."""
+    from mjcable.plants import make_plant
+    from mjcable.task import load_task
+
+    task = load_task(REPO / "benchmarks/reconfig-chain/tasks/bench-bideform-gentle-003.toml")
+    chord = task.initial[1] - task.initial[0]
+    assert abs(task.grasp_poses()[0, 2] - math.atan2(chord[1], chord[0])) > 0.1  # they differ
+    plant = make_plant("mujoco", task)
+    np.testing.assert_allclose(plant.poses(), task.grasp_poses(), atol=1e-9)
+    assert np.abs(plant.measure() - task.initial).max() < 3e-3  # laid out, not yet at rest
+    plant.move(task.grasp_poses(), 2.0)  # at rest it is the chain's equilibrium: the task's
+    assert np.linalg.norm(plant.measure() - task.initial, axis=1).max() < 1e-4

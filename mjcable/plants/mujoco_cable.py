@@ -174,7 +174,12 @@ class MujocoCablePlant(Plant):
         spec = self._build_spec()
         try:
             self.handles = mjchain.add_chain(
-                spec, mjchain.find_body(spec, "grip1"), self.params, task.initial, holder="grip2"
+                spec,
+                mjchain.find_body(spec, "grip1"),
+                self.params,
+                task.initial,
+                end_angles=(float(self._poses[0, 2]), float(self._poses[1, 2])),
+                holder="grip2",
             )
         except ValueError as exc:
             raise PlantFailure(f"cannot lay the chain along the initial shape: {exc}") from None

@@ -729,12 +729,14 @@ class MujocoIiwaPlant(Plant):
             )
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
+        grasp = task.grasp_poses()
         try:
             self.handles = mjchain.add_chain(
                 spec,
                 spec.body("arm1/gripper"),
                 self.params,
                 task.initial,
+                end_angles=(float(grasp[0, 2]), float(grasp[1, 2])),
                 holder="arm2/gripper",
                 prefix="cable",
                 rgba=CABLE_RGBA,
