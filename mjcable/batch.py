@@ -36,9 +36,10 @@ DEFAULT_MISMATCH = PlantMismatch(
 )
 
 
-def mismatch_with_seed(seed: int) -> PlantMismatch:
-    """DEFAULT_MISMATCH with another scatter draw."""
-    return replace(DEFAULT_MISMATCH, seed=int(seed))
+def mismatch_with_seed(seed: int, scatter: float | None = None) -> PlantMismatch:
+    """DEFAULT_MISMATCH with another scatter draw (and, if given, another scatter size)."""
+    mismatch = replace(DEFAULT_MISMATCH, seed=int(seed))
+    return mismatch if scatter is None else replace(mismatch, stiffness_scatter=float(scatter))
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,7 @@ class Job:
     mismatch: bool = False
     config: dict[str, Any] = field(default_factory=dict)  # RunConfig overrides
     mismatch_seed: int = 0  # the scatter draw of DEFAULT_MISMATCH when `mismatch`
+    mismatch_scatter: float | None = None  # its +- scatter fraction (None: DEFAULT_MISMATCH's)
 
     @property
     def name(self) -> str:
@@ -58,6 +60,8 @@ class Job:
         variant = ""
         if self.mismatch:
             variant = "__mismatch" + (f"-seed{self.mismatch_seed}" if self.mismatch_seed else "")
+            if self.mismatch_scatter is not None:
+                variant += f"-scatter{self.mismatch_scatter:g}"
         seen = self.config.get("perception")
         if seen is not None and not seen.exact:
             variant += f"__noise{seen.noise_mm:g}mm-occluded{seen.occluded}-seed{seen.seed}"
@@ -93,7 +97,7 @@ def compute_job(
     try:
         task = load_task_text(task_text, job.task_path)
         if job.mismatch:
-            task = task.with_plant(mismatch_with_seed(job.mismatch_seed))
+            task = task.with_plant(mismatch_with_seed(job.mismatch_seed, job.mismatch_scatter))
         config = RunConfig(model=job.model, planner=job.planner, **job.config)
         result = execute(task, config, oracle=oracle)
         summary = result.summary
@@ -109,6 +113,13 @@ def compute_job(
             "wall_time_s": time.perf_counter() - start,
         }
     summary["mismatch"] = job.mismatch
+    if job.mismatch:
+        summary["mismatch_seed"] = job.mismatch_seed
+        summary["mismatch_scatter"] = (
+            DEFAULT_MISMATCH.stiffness_scatter
+            if job.mismatch_scatter is None
+            else job.mismatch_scatter
+        )
     summary["task_file"] = Path(job.task_path).name
     summary["job_key"] = job.key()
     return summary, files

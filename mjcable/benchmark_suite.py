@@ -62,6 +62,8 @@ CSV_KEYS = [
     "gap_to_oracle_mm",
     "noise_mm",
     "occluded",
+    "mismatch_scatter",
+    "mismatch_seed",
     *DIFFICULTY,
     "plan_time_s",
     "time_to_last_stage_s",
@@ -104,9 +106,13 @@ def make_jobs(
     planners,
     config: dict[str, Any],
     perceptions: list[Perception] | None = None,
+    mismatches: list[tuple[float, int]] | None = None,
 ) -> list[Job]:
-    """Every task x model x planner x perception (default: exact points only)."""
+    """Every task x model x planner x perception (default: exact points only) x plant
+    (default: the nominal plant; `mismatches`: (scatter, seed) pairs of the `--mismatch` plant
+    instead)."""
     jobs = []
+    plants = [(False, None, 0)] if not mismatches else [(True, a, b) for a, b in mismatches]
     for info in tasks:
         for model in models:
             for planner in planners:
@@ -116,7 +122,10 @@ def make_jobs(
                         options["plant_options"] = {
                             k: v for k, v in options["plant_options"].items() if k != "segments"
                         }
-                    jobs.append(Job(info.path, model, planner, False, options, 0))
+                    for mismatch, scatter, seed in plants:
+                        jobs.append(
+                            Job(info.path, model, planner, mismatch, options, seed, scatter)
+                        )
     return jobs
 
 
@@ -134,6 +143,7 @@ def run_benchmark(
     plots: bool = False,
     quiet: bool = False,
     perceptions: list[Perception] | None = None,
+    mismatches: list[tuple[float, int]] | None = None,
 ) -> list[dict[str, Any]]:
     """Run the benchmark and write its tables and report; returns one row per run. With
     `perceptions`, every run is repeated for each (noise, occlusion) setting."""
@@ -147,7 +157,7 @@ def run_benchmark(
     clash = next((v for v in names.values() if len(v) > 1), None)
     if clash:
         raise ConfigError(f"--tasks: two task files share the name: {', '.join(clash)}")
-    job_list = make_jobs(infos, models, planners, config, perceptions)
+    job_list = make_jobs(infos, models, planners, config, perceptions, mismatches)
     start = time.perf_counter()
     summaries = run_batch(
         job_list,
@@ -176,6 +186,8 @@ def flat_row(summary: dict[str, Any], info: TaskInfo, job: Job) -> dict[str, Any
     row["task"], row["setup"], row["family"] = info.name, info.setup, info.family
     seen = job.config.get("perception") or Perception()
     row["noise_mm"], row["occluded"] = seen.noise_mm, seen.occluded
+    if not job.mismatch:
+        row["mismatch_scatter"] = row["mismatch_seed"] = None
     row["plan_time_s"] = summary.get("route_plan_time_s")  # the route planner's search
     row.update({k: info.difficulty.get(k) for k in DIFFICULTY})
     oracle = (summary.get("oracle_best") or {}).get("e_mean_mm")
@@ -374,6 +386,26 @@ def worst_runs(out: Path, rows, jobs: list[Job], summaries, count: int = 10) -> 
     return lines
 
 
+def mismatch_table(rows: list[dict[str, Any]]) -> str:
+    """On mismatched plants: per model x planner x scatter, the share of runs within the
+    margin of the oracle (the verdict there) and the median gap, over every task and seed."""
+    rows = [r for r in rows if r.get("mismatch_scatter") is not None]
+    if not rows:
+        return ""
+    scatters = sorted({r["mismatch_scatter"] for r in rows})
+    head = " | ".join(f"scatter {100 * s:.0f} %" for s in scatters)
+    lines = [f"| model | planner | {head} |", "|---|---|" + "---|" * len(scatters)]
+    for (model, planner), rs in sorted(_groups(rows, "model", "planner").items()):
+        by = _groups(rs, "mismatch_scatter")
+        cells = []
+        for s in scatters:
+            group = by.get((s,), [])
+            gap = _median(r["gap_to_oracle_mm"] for r in group)
+            cells.append(f"{_rate_cell(group)}; gap {_f(gap, 3)}" if group else "-")
+        lines.append(f"| {model} | {planner} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def plan_time_lines(rows: list[dict[str, Any]]) -> list[str]:
     """The route planner's initial plan time per model (median and largest), if it ran."""
     lines = []
@@ -422,6 +454,20 @@ def report_markdown(rows, models, planners, wall, engine, jobs, figures, worst, 
                 perception_table(rows),
             ]
             if perception_table(rows)
+            else []
+        ),
+        *(
+            [
+                "## Mismatched plants against the oracle",
+                "",
+                "Bending x1.5, 0.03 rad natural curvature per joint, per-joint stiffness "
+                "scatter of the size given, over the scatter seeds run. A run succeeds when "
+                "its e_mean is within 0.2 mm of the oracle's best on that plant's statics; "
+                "cells: successes / runs (rate, 95 % Wilson interval); median gap (mm).",
+                "",
+                mismatch_table(rows),
+            ]
+            if mismatch_table(rows)
             else []
         ),
         *plan_time_lines(rows),

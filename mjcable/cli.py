@@ -327,7 +327,12 @@ def build_parser() -> argparse.ArgumentParser:
             default=list(PAPER_PLANNERS),
             help=f"comma-separated (default: {','.join(PAPER_PLANNERS)}, the paper's)",
         )
-        p.add_argument("--tasks", type=Path, default=Path("tasks"), help="folder of task files")
+        p.add_argument(
+            "--tasks",
+            type=Path,
+            help="folder of task files (default: ./tasks when the working folder has one, else "
+            "the 18 tasks shipped in the package)",
+        )
         p.add_argument("--out", type=Path, required=True)
         p.add_argument(
             "--mismatch", action="store_true", help="also run every task on a mismatched plant"
@@ -378,6 +383,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=[0],
         help="comma-separated counts of hidden interior points, each a run (default 0)",
     )
+    p.add_argument(
+        "--mismatch-scatter",
+        type=_number_list(0.0, "mismatch-scatter"),
+        help="run on the --mismatch plant instead, with these +- stiffness scatter fractions "
+        "(comma-separated, e.g. 0,0.1,0.2,0.3)",
+    )
+    p.add_argument(
+        "--mismatch-seeds",
+        type=_number_list(0, "mismatch-seeds", whole=True),
+        default=[0],
+        help="scatter draws for --mismatch-scatter (comma-separated, default 0)",
+    )
     _add_run_options(p, mismatch=False, perception=False)
 
     p = sub.add_parser("validate", help="physics validation of every cable model")
@@ -392,8 +409,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["mass-spring", "mujoco", "planner", "reproduce", "engines", "all"],
     )
 
+    from mjcable.resources import tasks_dir
+
     p = sub.add_parser("make-tasks", help="rewrite the shipped task files")
-    p.add_argument("--out", type=Path, default=Path("tasks"))
+    p.add_argument(
+        "--out", type=Path, default=tasks_dir(), help="folder (default: the package's tasks)"
+    )
 
     from mjcable.benchgen import FAMILIES, MODELS
     from mjcable.task import SETUPS
@@ -408,6 +429,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("check", help="validate task files")
     p.add_argument("tasks", type=Path, nargs="+")
+
+    shipped = "a task file, or the name of a shipped task (e.g. bideform-tc1)"
+    p = sub.add_parser("export-scene", help="write a task's mujoco-iiwa scene as standalone MJCF")
+    p.add_argument("task", help=shipped)
+    p.add_argument("--out", type=Path, required=True, help="folder for scene.xml and assets/")
+
+    p = sub.add_parser("view", help="open the MuJoCo viewer on the work cell (needs a display)")
+    p.add_argument("task", nargs="?", help=f"{shipped}; default: the cell's demo cable")
     return parser
 
 
@@ -519,6 +548,10 @@ def _jobs(args, models: list[str]) -> list:
     from mjcable.task import find_tasks
 
     _check_mismatch_seed(args)
+    if args.tasks is None:
+        from mjcable.resources import default_tasks
+
+        args.tasks = default_tasks()
     paths = find_tasks(args.tasks)
     if not paths:
         raise ConfigError(
@@ -676,6 +709,13 @@ def cmd_benchmark(args) -> int:
     ]
     for seen in perceptions:
         seen.validate(5)  # the fewest points a task may have; each task is checked again
+    mismatches = None
+    if args.mismatch_scatter is not None:
+        if any(s >= 1.0 for s in args.mismatch_scatter):
+            raise ConfigError("--mismatch-scatter: expected fractions below 1")
+        mismatches = [(s, seed) for s in args.mismatch_scatter for seed in args.mismatch_seeds]
+    elif args.mismatch_seeds != [0]:
+        raise ConfigError("--mismatch-seeds: only with --mismatch-scatter")
     rows = run_benchmark(
         args.tasks,
         args.models,
@@ -689,6 +729,7 @@ def cmd_benchmark(args) -> int:
         plots=args.plots,
         quiet=args.quiet,
         perceptions=perceptions,
+        mismatches=mismatches,
     )
     ok = sum(r["success"] for r in rows)
     crashed = sum(1 for r in rows if str(r.get("reason") or "").startswith(("crashed", "worker")))
@@ -729,6 +770,29 @@ def cmd_make_benchmark(args) -> int:
     return EXIT_OK
 
 
+def _task_or_shipped(text: str):
+    """The task at path `text`, or else the shipped task of that name."""
+    from mjcable.resources import shipped_task
+
+    path = Path(text)
+    return _load_task(path if path.exists() or path.suffix else shipped_task(text))
+
+
+def cmd_export_scene(args) -> int:
+    from mjcable.scene import export_scene
+
+    path = export_scene(_task_or_shipped(args.task), args.out)
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+def cmd_view(args) -> int:
+    from mjcable.scene import view
+
+    view(None if args.task is None else _task_or_shipped(args.task))
+    return EXIT_OK
+
+
 def cmd_check(args) -> int:
     for path in args.tasks:
         task = _load_task(path)
@@ -746,4 +810,6 @@ COMMANDS = {
     "make-tasks": cmd_make_tasks,
     "make-benchmark": cmd_make_benchmark,
     "check": cmd_check,
+    "export-scene": cmd_export_scene,
+    "view": cmd_view,
 }
