@@ -24,6 +24,7 @@ from mjcable.task import Task
 PLANNERS: dict[str, str] = {
     "paper": "mjcable.planners.paper:PaperPlanner",
     "equilibrium": "mjcable.planners.equilibrium:EquilibriumPlanner",
+    "route": "mjcable.planners.route:RoutePlanner",
     "jacobian": "mjcable.planners.jacobian:JacobianPlanner",
 }
 
