@@ -24,11 +24,12 @@ from typing import Any
 
 import numpy as np
 
+from mjcable import resources
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.planners.base import Planner
 from mjcable.task import Task
 
-PLANNER_TASK = Path("tasks/bideform-tc2.toml")
+PLANNER_TASK = resources.shipped_task("bideform-tc2")
 
 
 class TimedPlanner(Planner):
@@ -123,12 +124,12 @@ def format_planner_rows(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def bench_reproduce(tasks: Path = Path("tasks"), workers: int | None = None) -> dict:
+def bench_reproduce(tasks: Path | None = None, workers: int | None = None) -> dict:
     from mjcable.batch import Job, run_batch
     from mjcable.task import find_tasks
 
     workers = workers or min(2, os.cpu_count() or 1)
-    paths = find_tasks(tasks)
+    paths = find_tasks(tasks or resources.tasks_dir())
     jobs = [
         Job(str(p), "mass-spring", planner) for p in paths for planner in ("paper", "equilibrium")
     ]
@@ -145,12 +146,15 @@ def bench_reproduce(tasks: Path = Path("tasks"), workers: int | None = None) -> 
     }
 
 
-def bench_engines(tasks: Path = Path("tasks"), workers: int = 2) -> list[dict[str, Any]]:
+def bench_engines(tasks: Path | None = None, workers: int = 2) -> list[dict[str, Any]]:
     """Wall time of one batch on each engine (see the module docstring)."""
     from mjcable.batch import Job, run_batch
     from mjcable.task import find_tasks
 
-    jobs = [Job(str(p), "mass-spring", "equilibrium") for p in find_tasks(tasks)]
+    jobs = [
+        Job(str(p), "mass-spring", "equilibrium")
+        for p in find_tasks(tasks or resources.tasks_dir())
+    ]
     rows = []
     for engine in ("local", "ray"):
         with tempfile.TemporaryDirectory() as out:

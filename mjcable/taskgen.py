@@ -20,7 +20,8 @@ radian of the sharpest joint bend, so the BIDeform poses keep every bend below a
 (BMDeform, with its shorter segments, up to 0.43 rad; the first version of these cases bent up
 to 0.72 rad and left gaps of 0.9-1.7 mm, which no planner could close on the chain).
 
-Run `mjcable make-tasks --out tasks` to rewrite the files; they are deterministic.
+Run `mjcable make-tasks` to rewrite the files (the package's, ``mjcable/data/tasks``, linked
+from the repository's ``tasks/``); they are deterministic.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjcable import resources
 from mjcable.geometry import resample_by_arclength, segment_angles, unit
 from mjcable.reachability import best_error, chain_statics
 from mjcable.shape_model import ElasticaModel
@@ -237,8 +239,9 @@ def _task(name, setup, description, cable, initial, desired, unreachable) -> Tas
     return task_from_dict(data, f"<generated {name}>")
 
 
-def write_tasks(directory: str | Path) -> list[Path]:
-    directory = Path(directory)
+def write_tasks(directory: str | Path | None = None) -> list[Path]:
+    """Write the shipped tasks into `directory` (default: the package's task folder)."""
+    directory = Path(directory) if directory is not None else resources.tasks_dir()
     directory.mkdir(parents=True, exist_ok=True)
     paths = []
     for task in make_tasks():

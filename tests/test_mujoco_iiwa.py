@@ -93,17 +93,11 @@ def test_scene_builds(iiwa):
 
 
 @pytest.mark.iiwa
-def test_viewer_scene_loads_as_is(iiwa):
-    """models/scene.xml (with demo.xml) compiles from its relative Menagerie path, and its
-    keyframe "hold" holds the default cable: welds satisfied, at rest for a second."""
-    if not (REPO / "models" / "../../shared/menagerie/kuka_iiwa_14/iiwa14.xml").is_file():
-        pytest.skip("models/scene.xml names ../../shared/menagerie, which is not there")
-    cwd = os.getcwd()
-    try:
-        os.chdir(REPO)  # as `python -m mujoco.viewer --mjcf models/scene.xml` would
-        m = mujoco.MjModel.from_xml_path("models/scene.xml")
-    finally:
-        os.chdir(cwd)
+def test_viewer_demo_scene_holds(iiwa):
+    """models/scene.xml with demo.xml (what `mjcable view` opens) compiles with the Menagerie
+    path resolved, and its keyframe "hold" holds the default cable: welds satisfied, at rest
+    for a second."""
+    m = mujoco.MjModel.from_xml_string(iiwa.scene_xml(demo=True))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("hold").id)
     mujoco.mj_forward(m, d)

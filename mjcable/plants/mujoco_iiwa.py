@@ -58,15 +58,15 @@ import mink
 import mujoco
 import numpy as np
 
-from mjcable import menagerie, mjchain
+from mjcable import menagerie, mjchain, resources
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.geometry import wrap_angle
 from mjcable.plants import SEGMENTS, Option, checked_target
 from mjcable.plants.base import Plant
 from mjcable.task import Task
 
-#: The repository's MJCF folder (our own models; the iiwa comes from the Menagerie).
-MODELS = Path(__file__).resolve().parents[2] / "models"
+#: The packaged MJCF folder (our own models; the iiwa comes from the Menagerie).
+MODELS = resources.models_dir()
 SCENE_XML = MODELS / "scene.xml"
 GRIPPER_XML = MODELS / "gripper.xml"
 DEMO_XML = MODELS / "demo.xml"

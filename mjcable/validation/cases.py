@@ -857,14 +857,12 @@ def law_verdict(records: list[dict]) -> dict[str, str]:
 
 
 def shipped_tasks(directory: Path | None = None, limit: int | None = None):
-    """The shipped tasks (``tasks/`` next to the package, else ./tasks); ``limit``: one per
-    setup, at most that many in all (quick runs)."""
+    """The shipped tasks (the package's, or those in `directory`); ``limit``: one per setup,
+    at most that many in all (quick runs)."""
+    from mjcable.resources import tasks_dir
     from mjcable.task import find_tasks, load_task
 
-    if directory is None:
-        here = Path(__file__).resolve().parents[2] / "tasks"
-        directory = here if here.is_dir() else Path("tasks")
-    tasks = [load_task(p) for p in find_tasks(directory)]
+    tasks = [load_task(p) for p in find_tasks(directory or tasks_dir())]
     if limit is not None:
         picked, seen = [], set()
         for t in tasks:

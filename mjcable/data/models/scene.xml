@@ -2,15 +2,16 @@
   mjcable's work cell: two KUKA iiwa 14 arms hanging from an overhead gantry above a table,
   holding a planar cable by its ends. See models/README.md.
 
-  It loads as is in MuJoCo's viewer (the command is in models/README.md); load the keyframe
-  "hold" there: the arms' zero pose hangs straight down through the table.
+  To look at it: `mjcable view` (this cell with its demo cable, keyframe "hold") or
+  `mjcable view TASK` (the plant's scene for a task); `mjcable export-scene TASK` writes a
+  self-contained copy that MuJoCo loads from any folder.
 
-  The arms are the MuJoCo Menagerie `kuka_iiwa_14/iiwa14.xml`, loaded at run time from the
-  repository's sibling folder ../shared/menagerie (third-party data, never copied here). The
-  Python plant (mjcable/plants/mujoco_iiwa.py) builds its scenes from this file: it replaces the
-  `iiwa14` model path with mjcable.menagerie.iiwa14_xml(), drops the demo include (demo.xml:
-  default cable, floating grippers, keyframe), attaches models/gripper.xml rigidly to each
-  flange and adds the task's cable.
+  The arms are the MuJoCo Menagerie `kuka_iiwa_14/iiwa14.xml` (third-party data, never copied
+  into the package). Its path below is relative to a Menagerie root, which MJCF cannot find by
+  itself: the Python plant (mjcable/plants/mujoco_iiwa.py) builds its scenes from this file and
+  replaces it with mjcable.menagerie.iiwa14_xml() ($MJCABLE_MENAGERIE, else robot_descriptions),
+  drops the demo include (demo.xml: default cable, floating grippers, keyframe), attaches
+  models/gripper.xml rigidly to each flange and adds the task's cable.
 
   Task coordinates: world x, y in metres; the task plane is z = pos of site `task_plane`.
 -->
@@ -31,7 +32,8 @@
   </visual>
 
   <asset>
-    <model name="iiwa14" file="../../shared/menagerie/kuka_iiwa_14/iiwa14.xml"/>
+    <!-- Relative to a Menagerie root: resolved by mjcable (mjcable.menagerie), see above. -->
+    <model name="iiwa14" file="kuka_iiwa_14/iiwa14.xml"/>
     <!-- Used by demo.xml (the viewer's floating grippers); the plant attaches its own copy. -->
     <model name="gripper" file="gripper.xml"/>
     <texture name="sky" type="skybox" builtin="gradient" rgb1="0.92 0.94 0.97" rgb2="0.55 0.6 0.68"
