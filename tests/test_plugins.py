@@ -88,3 +88,49 @@ def test_a_bad_plugin_on_the_command_line_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "--planner" in err and "Traceback" not in err
     assert not Path(tmp_path / "o" / "result.json").exists()
+
+
+def test_an_entry_point_names_a_planner_from_an_installed_package(tmp_path, monkeypatch):
+    """A package that declares ``[project.entry-points."mjcable.planners"]`` is found by name:
+    a minimal installed distribution (a dist-info folder with entry_points.txt) on sys.path."""
+    (tmp_path / "my_planner.py").write_text(_readme_example())
+    info = tmp_path / "my_planner_pkg-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: my-planner-pkg\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[mjcable.planners]\nstraight = my_planner:Straight\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from mjcable.planners import PlannerContext, make_planner
+    from mjcable.task import load_task
+
+    task = load_task(TASKS / "bideform-tc1.toml")
+    planner = make_planner("straight", PlannerContext.from_task(task))
+    assert type(planner).__name__ == "Straight" and type(planner).__module__ == "my_planner"
+    from mjcable.runner import RunConfig, run_task
+
+    result = run_task(task, RunConfig(model="mass-spring", planner="straight"))
+    assert result.summary["success"] and result.summary["planner"] == "straight"
+
+
+def test_the_readme_planner_drives_the_gymnasium_environment(tmp_path, monkeypatch):
+    """The same external planner, through the environment: its pose changes as actions."""
+    pytest.importorskip("gymnasium")
+    (tmp_path / "my_planner.py").write_text(_readme_example())
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import importlib
+
+    straight = importlib.import_module("my_planner").Straight
+    from mjcable.envs import CableShapeEnv
+    from mjcable.planners import PlannerContext
+    from mjcable.task import load_task
+
+    task = load_task(TASKS / "bideform-tc1.toml")
+    env = CableShapeEnv(task, "mass-spring")
+    planner = straight(PlannerContext.from_task(task))
+    obs, _ = env.reset(seed=0)
+    free = task.dof.ravel()
+    done = False
+    while not done:
+        action = (planner.plan(obs["points"], obs["poses"], obs["target"]) - obs["poses"]).ravel()
+        obs, _, terminated, truncated, info = env.step(action[free])
+        done = terminated or truncated
+    assert terminated and info["success"] and info["summary"]["e_mean_mm"] < 0.2
