@@ -58,3 +58,19 @@ def test_metrics_are_on_the_true_shape_and_occlusion_is_survivable():
     assert s["e_mean_mm"] == pytest.approx(true_error, rel=1e-12)
     assert not np.isnan(result.final_shape).any()
     assert s["success"], s["reason"]
+
+
+@pytest.mark.parametrize("planner", ["equilibrium", "route"])
+def test_model_based_planners_fill_hidden_points_from_their_model(planner):
+    """Three of eight interior points hidden on every measurement of a bent cable: filled by
+    straight interpolation they would be millimetres off; the model-based planners fill them
+    from their model and still reach the shape."""
+    task = load_task(TASKS / "bmdeform-tc3.toml")
+    seen = Perception(occluded=3, seed=2)
+    result = run_task(task, RunConfig(model="mass-spring", planner=planner, perception=seen))
+    assert result.summary["success"], result.summary["reason"]
+    assert result.summary["e_mean_mm"] < 0.1
+    # The interpolation alone would have been this far off on the desired shape itself:
+    hidden = task.desired.copy()
+    hidden[[3, 4, 5]] = np.nan
+    assert np.abs(fill_missing(hidden) - task.desired).max() > 1e-3

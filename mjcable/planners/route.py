@@ -771,6 +771,19 @@ class RoutePlanner(Planner):
 
     # ------------------------------------------------------------------------------------------
     # Execution
+    def perceive(self, seen: np.ndarray) -> np.ndarray:
+        """Occluded points (NaN rows) from the model's shape at the poses just reached: the
+        equilibrium followed along the path, or the inner planner's while it closes the loop
+        (a straight interpolation would cut the corners of a bent cable and, followed
+        closed-loop, pull the real cable there); by interpolation before any model state."""
+        missing = np.isnan(seen).any(axis=1)
+        model = self._track if self._track is not None else self.inner.eq
+        if not missing.any() or model is None:
+            return super().perceive(seen)
+        filled = np.array(seen, float)
+        filled[missing] = model.points[missing]
+        return filled
+
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         poses = np.asarray(poses, float)
         if self._delegate or not self._stages:
