@@ -22,7 +22,7 @@ FAST = {"max_sim_s": 3.0}
 
 @pytest.mark.parametrize(
     "model",
-    ["mass-spring", "mujoco", pytest.param("mujoco-iiwa", marks=[pytest.mark.iiwa])],
+    ["mass-spring", "mujoco", "mujoco-flex", pytest.param("mujoco-iiwa", marks=[pytest.mark.iiwa])],
 )
 def test_the_gymnasium_checker_passes_on_every_plant(model):
     env = gymnasium.make(
