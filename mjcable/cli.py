@@ -345,6 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
         )
         p.add_argument("--resume", action="store_true", help="skip jobs already done in --out")
         p.add_argument("--no-plots", action="store_true", help="skip per-run figures")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
         _add_run_options(p)
 
     p = sub.add_parser("benchmark", help="every generated task x model x planner, with a report")
@@ -607,7 +608,12 @@ def _batch(args, models: list[str], title: str, compare: bool) -> int:
     prepare_output_dir(args.out)
     start = time.perf_counter()
     results = run_batch(
-        jobs, args.out, workers=args.jobs, resume=args.resume, plots=not args.no_plots
+        jobs,
+        args.out,
+        workers=args.jobs,
+        resume=args.resume,
+        plots=not args.no_plots,
+        quiet=args.quiet,
     )
     wall = time.perf_counter() - start
     report.write_tables(args.out, results)

@@ -60,11 +60,11 @@ mjcable run "$TASK" --model mujoco-iiwa --out run-iiwa --quiet --max-wall-time 2
 test -s run-iiwa/result.json
 
 step "reproduce --model mass-spring --planners equilibrium (packaged tasks)"
-mjcable reproduce --model mass-spring --planners equilibrium --out reproduce --no-plots
+mjcable reproduce --model mass-spring --planners equilibrium --out reproduce --no-plots --quiet
 test -s reproduce/report.md
 
 step "compare --models mass-spring --planners equilibrium (packaged tasks)"
-mjcable compare --models mass-spring --planners equilibrium --out compare --no-plots
+mjcable compare --models mass-spring --planners equilibrium --out compare --no-plots --quiet
 test -s compare/report.md
 
 step "export-scene, loaded from another folder"
