@@ -103,15 +103,25 @@ def compute_job(
         summary = result.summary
         files = artifacts(result, f"{task.name} - {job.model} - {job.planner}", plots)
     except Exception as exc:  # a crash in one job must not stop the batch
-        summary = {
-            "task": Path(job.task_path).stem,
-            "model": job.model,
-            "planner": job.planner,
-            "success": False,
-            "reason": f"crashed: {type(exc).__name__}: {exc}",
-            "traceback": traceback.format_exc(),
-            "wall_time_s": time.perf_counter() - start,
-        }
+        summary = _failed(job, f"crashed: {type(exc).__name__}: {exc}")
+        summary["traceback"] = traceback.format_exc()
+        summary["wall_time_s"] = time.perf_counter() - start
+    return _stamped(job, summary), files
+
+
+def _failed(job: Job, reason: str) -> dict[str, Any]:
+    """The summary of a job that produced no run (it crashed, or its worker died)."""
+    return {
+        "task": Path(job.task_path).stem,
+        "model": job.model,
+        "planner": job.planner,
+        "success": False,
+        "reason": reason,
+    }
+
+
+def _stamped(job: Job, summary: dict[str, Any]) -> dict[str, Any]:
+    """`summary` with what identifies its job (the plant variant, task file, resume key)."""
     summary["mismatch"] = job.mismatch
     if job.mismatch:
         summary["mismatch_seed"] = job.mismatch_seed
@@ -122,7 +132,7 @@ def compute_job(
         )
     summary["task_file"] = Path(job.task_path).name
     summary["job_key"] = job.key()
-    return summary, files
+    return summary
 
 
 def store_job(out_dir: Path, job: Job, summary: dict[str, Any], files: dict[str, bytes]) -> None:
@@ -182,17 +192,7 @@ def _label(summary: dict[str, Any]) -> str:
 
 def _died(job: Job, exc: BaseException) -> tuple[dict[str, Any], dict[str, bytes]]:
     """The summary of a job whose worker process died (every retry of it)."""
-    summary = {
-        "task": Path(job.task_path).stem,
-        "model": job.model,
-        "planner": job.planner,
-        "success": False,
-        "reason": f"worker died: {type(exc).__name__}: {exc}",
-        "mismatch": job.mismatch,
-        "task_file": Path(job.task_path).name,
-        "job_key": job.key(),
-    }
-    return summary, {}
+    return _stamped(job, _failed(job, f"worker died: {type(exc).__name__}: {exc}")), {}
 
 
 #: How often a worker checks that the batch that started it is still there, s.

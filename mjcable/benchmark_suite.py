@@ -79,6 +79,7 @@ class TaskInfo:
     setup: str
     family: str
     difficulty: dict[str, float]
+    points: int
 
 
 def read_task_info(path: Path) -> TaskInfo:
@@ -86,7 +87,8 @@ def read_task_info(path: Path) -> TaskInfo:
     task = load_task(path)
     table = tomllib.loads(path.read_text(encoding="utf-8")).get("benchmark", {})
     difficulty = {k: float(table[k]) for k in DIFFICULTY if k in table}
-    return TaskInfo(str(path), task.name, task.setup, str(table.get("family", "-")), difficulty)
+    family = str(table.get("family", "-"))
+    return TaskInfo(str(path), task.name, task.setup, family, difficulty, task.cable.points)
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -151,6 +153,9 @@ def run_benchmark(
     if not paths:
         raise ConfigError(f"--tasks: no *.toml files in {tasks_dir}")
     infos = [read_task_info(p) for p in paths]  # every file valid before anything runs
+    for seen in perceptions or []:
+        for n in sorted({info.points for info in infos}):
+            seen.validate(n, "--occlusion-levels")
     names = defaultdict(list)
     for info in infos:
         names[info.name].append(info.path)

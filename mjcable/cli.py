@@ -135,8 +135,8 @@ def _names(allowed: list[str], what: str, group: str = ""):
         if bad or not names:
             raise argparse.ArgumentTypeError(
                 f"unknown {what} {', '.join(map(repr, bad)) or repr(text)}; "
-                f"expected a comma-separated list of {', '.join(allowed)} "
-                "(or package.module:Class)"
+                f"expected a comma-separated list of {', '.join(allowed)}"
+                + (" (or package.module:Class)" if group else "")
             )
         return names
 
@@ -693,6 +693,21 @@ def cmd_benchmark(args) -> int:
 
     if args.address is not None and args.engine != "ray":
         raise ConfigError("--address: only with --engine ray")
+    from mjcable.perception import Perception
+
+    # The benchmark's own lists first (each task's point count is checked when it is read).
+    perceptions = [
+        Perception(noise, hidden, args.perception_seed)
+        for noise in args.noise_levels
+        for hidden in args.occlusion_levels
+    ]
+    mismatches = None
+    if args.mismatch_scatter is not None:
+        if any(s >= 1.0 for s in args.mismatch_scatter):
+            raise ConfigError("--mismatch-scatter: expected fractions below 1")
+        mismatches = [(s, seed) for s in args.mismatch_scatter for seed in args.mismatch_seeds]
+    elif args.mismatch_seeds != [0]:
+        raise ConfigError("--mismatch-seeds: only with --mismatch-scatter")
     overrides = _config_overrides(args)
     _check_plugins(args.models, args.planners)
     _check_plant_options(args.models, overrides["plant_options"])
@@ -706,22 +721,6 @@ def cmd_benchmark(args) -> int:
         check_plant_options(model, options)
         check_plant_resources(model)
     out = prepare_output_dir(args.out)
-    from mjcable.perception import Perception
-
-    perceptions = [
-        Perception(noise, hidden, args.perception_seed)
-        for noise in args.noise_levels
-        for hidden in args.occlusion_levels
-    ]
-    for seen in perceptions:
-        seen.validate(5)  # the fewest points a task may have; each task is checked again
-    mismatches = None
-    if args.mismatch_scatter is not None:
-        if any(s >= 1.0 for s in args.mismatch_scatter):
-            raise ConfigError("--mismatch-scatter: expected fractions below 1")
-        mismatches = [(s, seed) for s in args.mismatch_scatter for seed in args.mismatch_seeds]
-    elif args.mismatch_seeds != [0]:
-        raise ConfigError("--mismatch-seeds: only with --mismatch-scatter")
     rows = run_benchmark(
         args.tasks,
         args.models,

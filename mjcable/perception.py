@@ -32,16 +32,18 @@ class Perception:
     occluded: int = 0
     seed: int = 0
 
-    def validate(self, n: int) -> None:
+    def validate(self, n: int, occluded_flag: str = "--occluded") -> None:
+        """ConfigError naming the flag unless the settings fit a cable of `n` points."""
         if not (isinstance(self.noise_mm, (int, float)) and math.isfinite(self.noise_mm)):
             raise ConfigError(f"--noise-mm: expected a number >= 0, got {self.noise_mm!r}")
         if self.noise_mm < 0:
             raise ConfigError(f"--noise-mm: expected a number >= 0, got {self.noise_mm!r}")
         if isinstance(self.occluded, bool) or not isinstance(self.occluded, int):
-            raise ConfigError(f"--occluded: expected a whole number, got {self.occluded!r}")
+            raise ConfigError(f"{occluded_flag}: expected a whole number, got {self.occluded!r}")
         if not 0 <= self.occluded <= n - 2:
             raise ConfigError(
-                f"--occluded: expected 0 to {n - 2} (the interior points), got {self.occluded}"
+                f"{occluded_flag}: expected 0 to {n - 2} (the interior points of a "
+                f"{n}-point cable), got {self.occluded}"
             )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"--perception-seed: expected a whole number >= 0, got {self.seed!r}")

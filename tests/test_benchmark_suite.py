@@ -163,3 +163,16 @@ def test_a_ray_batch_whose_worker_is_killed_still_completes(tmp_path, ray_cluste
     assert all(r["success"] for r in results), [r.get("reason") for r in results]
     # The redone run equals an undisturbed one on the same cable.
     assert math.isclose(results[0]["e_mean_mm"], results[1]["e_mean_mm"], rel_tol=0, abs_tol=0)
+
+
+def test_benchmark_lists_are_checked_first_and_named(tmp_path, capsys):
+    tasks = _small_tasks(tmp_path)
+    out = str(tmp_path / "o")
+    base = ["benchmark", "--tasks", str(tasks), "--out", out, "--models", "mass-spring"]
+    assert main([*base, "--occlusion-levels", "20"]) == 2
+    err = capsys.readouterr().err
+    assert "--occlusion-levels: expected 0 to 8 (the interior points of a 10-point cable)" in err
+    assert main([*base, "--mismatch-scatter", "1.5"]) == 2
+    assert "--mismatch-scatter: expected fractions below 1" in capsys.readouterr().err
+    assert main([*base, "--mismatch-seeds", "1"]) == 2
+    assert "--mismatch-seeds: only with --mismatch-scatter" in capsys.readouterr().err
