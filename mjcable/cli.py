@@ -77,10 +77,10 @@ MAX_TASK_BYTES = 10_000_000
 
 
 def _load_task(path: Path):
-    """:func:`mjcable.task.load_task`, refusing first what must not be opened (a FIFO would
+    """:func:`mjcable.core.task.load_task`, refusing first what must not be opened (a FIFO would
     block, a device never end) and reporting a too deeply nested file as one line."""
+    from mjcable.core.task import load_task
     from mjcable.errors import TaskError
-    from mjcable.task import load_task
 
     try:
         info = path.stat()
@@ -104,7 +104,7 @@ def _check_mismatch_seed(args) -> None:
 
 def _mismatch(args):
     """The `[plant]` table of --mismatch, with --mismatch-seed's draw."""
-    from mjcable.batch import mismatch_with_seed
+    from mjcable.experiments.batch import mismatch_with_seed
 
     return mismatch_with_seed(args.mismatch_seed)
 
@@ -417,8 +417,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, default=tasks_dir(), help="folder (default: the package's tasks)"
     )
 
-    from mjcable.benchgen import FAMILIES, MODELS
-    from mjcable.task import SETUPS
+    from mjcable.core.task import SETUPS
+    from mjcable.experiments.benchgen import FAMILIES, MODELS
 
     p = sub.add_parser("make-benchmark", help="generate tasks reachable by construction")
     p.add_argument("--out", type=Path, required=True, help="folder for the task files")
@@ -486,8 +486,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_run(args) -> int:
-    from mjcable.outputs import prepare_output_dir, safe_name
-    from mjcable.pipeline import artifacts, execute, store
+    from mjcable.experiments.outputs import prepare_output_dir, safe_name
+    from mjcable.experiments.pipeline import artifacts, execute, store
     from mjcable.runner import RunConfig, check_config
 
     _check_mismatch_seed(args)
@@ -507,7 +507,7 @@ def cmd_run(args) -> int:
 
     recorder = None
     if args.video is not None:
-        from mjcable.video import VideoRecorder
+        from mjcable.tools.video import VideoRecorder
 
         recorder = VideoRecorder(args.video, fps=30, width=640, height=480)
 
@@ -543,10 +543,10 @@ def cmd_run(args) -> int:
 
 
 def _jobs(args, models: list[str]) -> list:
-    from mjcable.batch import Job
-    from mjcable.outputs import safe_name
+    from mjcable.core.task import find_tasks
+    from mjcable.experiments.batch import Job
+    from mjcable.experiments.outputs import safe_name
     from mjcable.runner import RunConfig, check_config
-    from mjcable.task import find_tasks
 
     _check_mismatch_seed(args)
     if args.tasks is None:
@@ -600,9 +600,9 @@ def _jobs(args, models: list[str]) -> list:
 
 
 def _batch(args, models: list[str], title: str, compare: bool) -> int:
-    from mjcable import report
-    from mjcable.batch import crashed, run_batch
-    from mjcable.outputs import prepare_output_dir, write_text_atomic
+    from mjcable.experiments import batch_report as report
+    from mjcable.experiments.batch import crashed, run_batch
+    from mjcable.experiments.outputs import prepare_output_dir, write_text_atomic
 
     jobs = _jobs(args, models)
     prepare_output_dir(args.out)
@@ -687,8 +687,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_benchmark(args) -> int:
-    from mjcable.benchmark_suite import run_benchmark
-    from mjcable.outputs import prepare_output_dir
+    from mjcable.experiments.benchmark import run_benchmark
+    from mjcable.experiments.outputs import prepare_output_dir
     from mjcable.runner import RunConfig
 
     if args.address is not None and args.engine != "ray":
@@ -749,13 +749,13 @@ def cmd_validate(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from mjcable.benchmarks import run_benchmarks
+    from mjcable.tools.bench import run_benchmarks
 
     return run_benchmarks(args.what)
 
 
 def cmd_make_tasks(args) -> int:
-    from mjcable.taskgen import write_tasks
+    from mjcable.experiments.taskgen import write_tasks
 
     paths = write_tasks(args.out)
     print(f"wrote {len(paths)} task files to {args.out}")
@@ -763,7 +763,7 @@ def cmd_make_tasks(args) -> int:
 
 
 def cmd_make_benchmark(args) -> int:
-    from mjcable.benchgen import make_benchmark, stderr_progress, write_benchmark
+    from mjcable.experiments.benchgen import make_benchmark, stderr_progress, write_benchmark
 
     tasks, summary = make_benchmark(
         args.count, args.seed, tuple(args.setups), tuple(args.families), args.model, stderr_progress
@@ -784,7 +784,7 @@ def _task_or_shipped(text: str):
 
 
 def cmd_export_scene(args) -> int:
-    from mjcable.scene import export_scene
+    from mjcable.tools.scene import export_scene
 
     path = export_scene(_task_or_shipped(args.task), args.out)
     print(f"wrote {path}")
@@ -792,7 +792,7 @@ def cmd_export_scene(args) -> int:
 
 
 def cmd_view(args) -> int:
-    from mjcable.scene import view
+    from mjcable.tools.scene import view
 
     view(None if args.task is None else _task_or_shipped(args.task))
     return EXIT_OK

@@ -26,11 +26,11 @@ from typing import Any
 import numpy as np
 
 from mjcable import __version__
+from mjcable.core.metrics import point_errors, shape_metrics
+from mjcable.core.task import Task
 from mjcable.errors import ConfigError, RunFailure
-from mjcable.metrics import point_errors, shape_metrics
 from mjcable.planners import PlannerContext
 from mjcable.plants import make_plant
-from mjcable.task import Task
 
 #: Longest single plant move: longer holds (settle phases) are cut into pieces of this length,
 #: so the time limits are checked however long the hold is.
@@ -273,7 +273,8 @@ class Episode:
     # ------------------------------------------------------------------------------------------
     def summary(self, planner_name: str, planner_diagnostics: dict[str, Any]) -> dict[str, Any]:
         """The run's result.json contents: metrics of the last measured shape, the verdict of
-        the run itself (the error bounds and the oracle are added by :mod:`mjcable.pipeline`)."""
+        the run itself (the error bounds and the oracle are added by
+        :mod:`mjcable.experiments.pipeline`)."""
         task, config, plant = self.task, self.config, self.plant
         final = np.asarray(self.shape, float)
         nan = math.nan

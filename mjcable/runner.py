@@ -4,7 +4,7 @@ One run:
 1. Build the plant from the task (it holds the initial shape), let it settle for
    `initial_settle_s` at the initial poses (a mismatched cable relaxes to its own rest shape).
 2. Reset the planner on the measured shape and take its intermediate profiles
-   (:meth:`~mjcable.planners.base.Planner.profiles`: Algorithm 1, :mod:`mjcable.path`, from the
+   (:meth:`~mjcable.planners.base.Planner.profiles`: Algorithm 1, :mod:`mjcable.core.path`, from the
    task's initial to its desired shape, unless the planner plans its own path).
 3. Every control period dt: measure, ask the planner for the next poses, check they honour the
    setup's fixed coordinates and |dg| <= eta dt, and move the plant there over dt.
@@ -31,12 +31,12 @@ from typing import Any
 
 import numpy as np
 
+from mjcable.cables.shape_model import EquilibriumNotFound
+from mjcable.core.task import Task
 from mjcable.episode import Episode, RunLog
 from mjcable.errors import ConfigError, PlannerFailure, RunFailure
 from mjcable.perception import Perception, Sensor
 from mjcable.planners import DEFAULT_ETA, PlannerContext, make_planner
-from mjcable.shape_model import EquilibriumNotFound
-from mjcable.task import Task
 
 #: Bounds of the control period dt: a longer step could outlast the stall window and a stage's
 #: progress checks; a shorter one than any plant's simulation step cannot be honoured.

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjcable.task import task_from_dict
+from mjcable.core.task import task_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 TASKS = REPO / "tasks"

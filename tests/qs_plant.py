@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
 from mjcable.errors import PlantFailure
 from mjcable.plants.base import Plant
-from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
 
 
 class QuasiStaticPlant(Plant):

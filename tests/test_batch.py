@@ -13,7 +13,7 @@ import time
 import pytest
 from conftest import REPO, TASKS
 
-from mjcable.batch import Job, load_done, run_batch
+from mjcable.experiments.batch import Job, load_done, run_batch
 
 TIMING_KEYS = {"wall_time_s", "job_key", "traceback"}
 

@@ -1,4 +1,5 @@
-"""The benchmark generator (mjcable.benchgen, `mjcable make-benchmark`) and its geometry check."""
+"""The benchmark generator (mjcable.experiments.benchgen, `mjcable make-benchmark`) and its geometry
+check."""
 
 from __future__ import annotations
 
@@ -7,12 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from mjcable import benchgen, workspace
-from mjcable.benchgen import PathRejected
 from mjcable.cli import main
-from mjcable.geometry import resample_by_arclength, segment_angles, self_intersects
-from mjcable.reachability import arclength_weights
-from mjcable.task import SETUP_DOF, find_tasks, load_task, task_to_toml
+from mjcable.core import workspace
+from mjcable.core.geometry import resample_by_arclength, segment_angles, self_intersects
+from mjcable.core.task import SETUP_DOF, find_tasks, load_task, task_to_toml
+from mjcable.experiments import benchgen
+from mjcable.experiments.benchgen import PathRejected
+from mjcable.experiments.oracle import arclength_weights
 
 #: Every (setup, family) pair once: 3 UIDeform + 4 BIDeform + 6 BMDeform.
 ALL_PAIRS = 13

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from conftest import TASKS
 
-from mjcable.batch import Job, run_batch
-from mjcable.benchmark_suite import wilson_interval
 from mjcable.cli import main
+from mjcable.experiments.batch import Job, run_batch
+from mjcable.experiments.benchmark import wilson_interval
 
 TESTS = Path(__file__).resolve().parent
 SMALL = ["bideform-tc1", "uideform-tc2"]

@@ -10,8 +10,8 @@ import json
 import pytest
 from conftest import TASKS
 
+from mjcable.core.task import find_tasks, load_task
 from mjcable.runner import RunConfig, run_task
-from mjcable.task import find_tasks, load_task
 
 VARYING = {"wall_time_s"}
 

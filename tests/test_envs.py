@@ -11,11 +11,11 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import mjcable.envs  # noqa: E402,F401  (registers the id)
+from mjcable.core.task import load_task  # noqa: E402
 from mjcable.envs.cable_shape import ActionError, CableShapeEnv  # noqa: E402
 from mjcable.planners import PlannerContext  # noqa: E402
 from mjcable.planners.equilibrium import EquilibriumPlanner  # noqa: E402
 from mjcable.runner import RunConfig, run_task  # noqa: E402
-from mjcable.task import load_task  # noqa: E402
 
 FAST = {"max_sim_s": 3.0}
 

@@ -26,9 +26,10 @@ from conftest import REPO, TASKS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mjcable import cli, outputs
-from mjcable.batch import Job, load_done
-from mjcable.outputs import MAX_NAME_CHARS, safe_name
+from mjcable import cli
+from mjcable.experiments import outputs
+from mjcable.experiments.batch import Job, load_done
+from mjcable.experiments.outputs import MAX_NAME_CHARS, safe_name
 from mjcable.plants.mass_spring import MassSpringPlant
 
 TASK_TEXTS = {p.name: p.read_text() for p in sorted(TASKS.glob("*.toml"))[:6]}
@@ -60,11 +61,13 @@ def parser():
 @pytest.fixture
 def fast_cli(monkeypatch, parser):
     """cli.main with the parser built once and the run figures stubbed out."""
-    import mjcable.plots
+    import mjcable.experiments.plots
 
     monkeypatch.setattr(cli, "build_parser", lambda: parser)
     for name in ("plot_run_shapes", "plot_run_error"):
-        monkeypatch.setattr(mjcable.plots, name, lambda file, *a, **k: file.write(b"png"))
+        monkeypatch.setattr(
+            mjcable.experiments.plots, name, lambda file, *a, **k: file.write(b"png")
+        )
 
 
 def _main(argv: list[str]) -> tuple[int, str, str]:

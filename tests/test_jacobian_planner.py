@@ -8,12 +8,12 @@ import pytest
 from conftest import TASKS
 from qs_plant import QuasiStaticPlant
 
+from mjcable.core.geometry import poses_from_shape
+from mjcable.core.task import load_task
 from mjcable.errors import ConfigError
-from mjcable.geometry import poses_from_shape
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.planners.jacobian import JacobianPlanner
 from mjcable.runner import RunConfig, run_task
-from mjcable.task import load_task
 
 
 def _setup(name: str, **options):

@@ -1,4 +1,4 @@
-"""The mass-spring cable (mjcable.massspring) and its plant (mjcable.plants.mass_spring)."""
+"""The mass-spring cable (mjcable.cables.mass_spring) and its plant (mjcable.plants.mass_spring)."""
 
 from __future__ import annotations
 
@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from mjcable.bench_massspring import format_table, step_times
+from mjcable.cables.mass_spring import MassSpringCable, SolveFailure, bending_stiffness
+from mjcable.core.geometry import poses_from_shape
+from mjcable.core.task import Cable, task_from_dict
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.geometry import poses_from_shape
-from mjcable.massspring import MassSpringCable, SolveFailure, bending_stiffness
 from mjcable.plants import Plant, make_plant
 from mjcable.plants.mass_spring import MassSpringPlant
-from mjcable.task import Cable, task_from_dict
+from mjcable.tools.bench_mass_spring import format_table, step_times
 
 N = 10
 L = 0.7

@@ -1,5 +1,5 @@
-"""Eqs. 8-10 (mjcable.metrics) and the angle wrap (mjcable.geometry), against values worked out
-by hand."""
+"""Eqs. 8-10 (mjcable.core.metrics) and the angle wrap (mjcable.core.geometry), against values
+worked out by hand."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from mjcable.geometry import wrap_angle
-from mjcable.metrics import point_errors, shape_metrics
+from mjcable.core.geometry import wrap_angle
+from mjcable.core.metrics import point_errors, shape_metrics
 
 
 def test_the_metrics_of_a_three_point_shape_by_hand():

@@ -1,4 +1,4 @@
-"""The MuJoCo capsule chain (mjcable.mjchain) and the `mujoco` plant with ideal grippers."""
+"""The MuJoCo capsule chain (mjcable.cables.mjchain) and the `mujoco` plant with ideal grippers."""
 
 from __future__ import annotations
 
@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from mjcable import mjchain
+from mjcable.cables import mjchain
+from mjcable.cables.mjchain import ChainParams
+from mjcable.core.geometry import poses_from_shape, unit
+from mjcable.core.task import task_from_dict
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.geometry import poses_from_shape, unit
-from mjcable.mjchain import ChainParams
 from mjcable.plants import Plant, make_plant
 from mjcable.plants.mujoco_cable import MujocoCablePlant
-from mjcable.task import task_from_dict
 
 L, N = 0.7, 10
 L_S = L / (N - 1)
@@ -451,7 +451,7 @@ def test_render_draws_markers():
 
 
 def test_grasp_end_treatment_holds_l_s_in_each_gripper():
-    from mjcable.mjchain import ChainParams
+    from mjcable.cables.mjchain import ChainParams
 
     p = ChainParams(
         0.7, 0.004, 100e6, 0.02, segments=20, end_treatment="grasp", grasp_length=0.7 / 9
@@ -470,9 +470,9 @@ def test_planar_chain_stays_in_plane_where_ball_joints_buckle_out_of_it():
     its plane (0.13 m measured); the default hinges keep it there and it buckles in-plane."""
     from conftest import TASKS
 
-    from mjcable.geometry import poses_from_shape
+    from mjcable.core.geometry import poses_from_shape
+    from mjcable.core.task import load_task
     from mjcable.plants.mujoco_cable import MujocoCablePlant
-    from mjcable.task import load_task
 
     task = load_task(TASKS / "bmdeform-tc1.toml")  # starts straight and taut
     assert np.ptp(task.initial[:, 1]) < 1e-9

@@ -10,11 +10,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from mjcable.core.task import PlantMismatch, load_task
 from mjcable.errors import ConfigError, TaskError
 from mjcable.plants import make_plant
 from mjcable.plants import mujoco_flex as F
 from mjcable.runner import RunConfig, run_task
-from mjcable.task import PlantMismatch, load_task
 from mjcable.validation import cases as C
 from mjcable.validation import references as ref
 

@@ -19,11 +19,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjcable import menagerie, workspace
+from mjcable import menagerie
+from mjcable.core import workspace
+from mjcable.core.geometry import poses_from_shape
+from mjcable.core.task import load_task
 from mjcable.errors import ConfigError, MenagerieNotFound, PlantFailure
-from mjcable.geometry import poses_from_shape
-from mjcable.task import load_task
-from mjcable.video import MARKER_COLOURS, VideoRecorder, add_markers
+from mjcable.tools.video import MARKER_COLOURS, VideoRecorder, add_markers
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_MENAGERIE = REPO.parent / "shared" / "menagerie"
@@ -115,7 +116,7 @@ def test_viewer_demo_scene_holds(iiwa):
 
 @pytest.mark.iiwa
 def test_both_arms_reach_the_box_corners(ik):
-    """Backs mjcable.workspace.BOX: each arm reaches every corner with the tool down, for cable
+    """Backs mjcable.core.workspace.BOX: each arm reaches every corner with the tool down, for cable
     directions all round (the analytic seed: exact, within the joint limits less the IK's
     margin), and tracks there from its usual posture with differential IK (|phi| <= 90 deg)."""
     x0, x1, y0, y1 = workspace.BOX

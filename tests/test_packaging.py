@@ -16,8 +16,8 @@ import pytest
 
 import mjcable
 from mjcable import cli, menagerie, resources
+from mjcable.core.task import load_task
 from mjcable.errors import ConfigError, MenagerieNotFound
-from mjcable.task import load_task
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = Path(mjcable.__file__).resolve().parent

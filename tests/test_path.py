@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from conftest import TASKS
 
-from mjcable.path import generate_path
-from mjcable.task import find_tasks, load_task
+from mjcable.core.path import generate_path
+from mjcable.core.task import find_tasks, load_task
 
 
 @pytest.mark.parametrize("path", find_tasks(TASKS), ids=lambda p: p.stem)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from conftest import TASKS
 
+from mjcable.core.task import load_task
 from mjcable.errors import ConfigError
 from mjcable.perception import Perception, Sensor, fill_missing
 from mjcable.runner import RunConfig, run_task
-from mjcable.task import load_task
 
 
 def test_fill_missing_interpolates_along_the_cable_by_hand():

@@ -8,12 +8,12 @@ from conftest import TASKS
 from scipy.optimize import lsq_linear
 
 from mjcable import plants
-from mjcable.geometry import poses_from_shape
+from mjcable.core.geometry import poses_from_shape
+from mjcable.core.task import PlantMismatch, load_task
+from mjcable.experiments.oracle import best_error, plant_statics
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.planners.boxls import box_lsq
-from mjcable.reachability import best_error, plant_statics
 from mjcable.runner import RunConfig, run_task
-from mjcable.task import PlantMismatch, load_task
 
 plants.PLANTS.setdefault("quasi-static", "qs_plant:QuasiStaticPlant")
 
@@ -91,7 +91,7 @@ def test_one_arm_cannot_reach_a_target_that_needs_end_one_to_turn():
 
 
 def test_timed_planner_delegates_and_reports_step_times():
-    from mjcable.benchmarks import TimedPlanner, format_planner_rows, resampled
+    from mjcable.tools.bench import TimedPlanner, format_planner_rows, resampled
 
     task = load_task(TASKS / "bideform-tc2.toml")
     ctx = PlannerContext.from_task(task)

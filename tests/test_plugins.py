@@ -99,8 +99,8 @@ def test_an_entry_point_names_a_planner_from_an_installed_package(tmp_path, monk
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: my-planner-pkg\nVersion: 1.0\n")
     (info / "entry_points.txt").write_text("[mjcable.planners]\nstraight = my_planner:Straight\n")
     monkeypatch.syspath_prepend(str(tmp_path))
+    from mjcable.core.task import load_task
     from mjcable.planners import PlannerContext, make_planner
-    from mjcable.task import load_task
 
     task = load_task(TASKS / "bideform-tc1.toml")
     planner = make_planner("straight", PlannerContext.from_task(task))
@@ -119,9 +119,9 @@ def test_the_readme_planner_drives_the_gymnasium_environment(tmp_path, monkeypat
     import importlib
 
     straight = importlib.import_module("my_planner").Straight
+    from mjcable.core.task import load_task
     from mjcable.envs import CableShapeEnv
     from mjcable.planners import PlannerContext
-    from mjcable.task import load_task
 
     task = load_task(TASKS / "bideform-tc1.toml")
     env = CableShapeEnv(task, "mass-spring")

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from conftest import REPO
 
-from mjcable import benchgen
-from mjcable.task import find_tasks, task_to_toml
+from mjcable.core.task import find_tasks, task_to_toml
+from mjcable.experiments import benchgen
 
 SETS = {"reconfig-mass-spring": ("mass-spring", 1), "reconfig-chain": ("mujoco", 2)}
 COUNT = 208
@@ -27,8 +27,9 @@ def test_a_published_set_is_its_generator_output(name):
         setup, family = pairs[index % len(pairs)]
         task_name = f"bench-{setup.lower()}-{family}-{index:03d}"
         made = benchgen.make_task(task_name, setup, family, model, benchgen.task_seed(seed, index))
-        expected = "# Made by `mjcable make-benchmark` (mjcable/benchgen.py).\n" + task_to_toml(
-            made.task
+        expected = (
+            "# Made by `mjcable make-benchmark` (mjcable/experiments/benchgen.py).\n"
+            + task_to_toml(made.task)
         )
         assert (folder / f"{task_name}.toml").read_text() == expected
 
@@ -36,8 +37,8 @@ def test_a_published_set_is_its_generator_output(name):
 def test_a_chain_task_starts_where_its_file_says_on_the_mujoco_plant():
     """Chain-made tasks hold their ends at `initial_poses`, not along the end chords: the plant
     lays its chain with the end capsules at those angles and starts on the task's shape."""
+    from mjcable.core.task import load_task
     from mjcable.plants import make_plant
-    from mjcable.task import load_task
 
     task = load_task(REPO / "benchmarks/reconfig-chain/tasks/bench-bideform-gentle-003.toml")
     chord = task.initial[1] - task.initial[0]

@@ -1,4 +1,5 @@
-"""The oracle's models (mjcable.reachability) and the shipped tasks they vet (mjcable.taskgen)."""
+"""The oracle's models (mjcable.experiments.oracle) and the shipped tasks they vet
+(mjcable.experiments.taskgen)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ import numpy as np
 import pytest
 from conftest import TASKS
 
-from mjcable.geometry import poses_from_shape, resample_by_arclength
-from mjcable.reachability import arclength_weights, best_error, chain_statics
-from mjcable.task import PlantMismatch, load_task
+from mjcable.core.geometry import poses_from_shape, resample_by_arclength
+from mjcable.core.task import PlantMismatch, load_task
+from mjcable.experiments.oracle import arclength_weights, best_error, chain_statics
 
 
 def test_arclength_weights_resample_an_equal_segment_polyline():
@@ -68,7 +69,7 @@ def test_shipped_tasks_are_what_taskgen_makes():
     """`mjcable make-tasks` rebuilds tasks/ (to round-off), so the shipped files pass its checks:
     every desired shape away from a fold and, for BIDeform and BMDeform, within
     MAX_MODEL_GAP_MM of a shape the 20-capsule chain can take."""
-    from mjcable.taskgen import make_tasks
+    from mjcable.experiments.taskgen import make_tasks
 
     made = make_tasks()
     assert len(made) == 18
@@ -81,12 +82,12 @@ def test_shipped_tasks_are_what_taskgen_makes():
 
 
 def test_check_model_gap_refuses_a_shape_the_chain_cannot_take():
-    from mjcable.taskgen import MAX_MODEL_GAP_MM, check_model_gap
+    from mjcable.experiments.taskgen import MAX_MODEL_GAP_MM, check_model_gap
 
     task = load_task(TASKS / "bideform-tc4.toml")
     assert check_model_gap(task) <= MAX_MODEL_GAP_MM
     # The same shape made sharper: a zig-zag of +-0.3 rad on the chords, re-chained at l_s.
-    from mjcable.geometry import segment_angles
+    from mjcable.core.geometry import segment_angles
 
     angles = segment_angles(task.desired) + 0.3 * (-1.0) ** np.arange(task.cable.points - 1)
     l_s = task.cable.segment_length
@@ -100,7 +101,7 @@ def test_the_oracle_does_not_stretch_the_cable():
     """uideform-tc2 with one arm: the shape model's stiff end spring would let an unconstrained
     optimum pull the grippers 9 cm beyond the cable's length; the oracle keeps the stretch
     within MAX_STRETCH_FRACTION * L (1e-5 L) and the error stays large."""
-    from mjcable.reachability import MAX_STRETCH_FRACTION
+    from mjcable.experiments.oracle import MAX_STRETCH_FRACTION
 
     task = load_task(TASKS / "uideform-tc2.toml")
     best = best_error(task)
@@ -111,8 +112,8 @@ def test_the_oracle_does_not_stretch_the_cable():
 
 
 def test_error_bounds_come_from_the_plants_own_statics():
+    from mjcable.experiments.oracle import error_bounds
     from mjcable.plants import make_plant
-    from mjcable.reachability import error_bounds
 
     task = load_task(TASKS / "bideform-tc4.toml")
     # The planner's own model: nothing to bound.
@@ -133,8 +134,8 @@ def test_error_bounds_come_from_the_plants_own_statics():
 
 
 def test_oracle_over_seeds_varies_with_the_draw_and_vanishes_without_scatter():
-    from mjcable.reachability import oracle_over_seeds
-    from mjcable.report import seed_table
+    from mjcable.experiments.batch_report import seed_table
+    from mjcable.experiments.oracle import oracle_over_seeds
 
     task = load_task(TASKS / "bmdeform-tc5.toml")
     uniform = PlantMismatch(bending_scale=1.5, natural_curvature=0.03, seed=0)
@@ -150,7 +151,7 @@ def test_oracle_over_seeds_varies_with_the_draw_and_vanishes_without_scatter():
 def test_the_oracle_follows_a_generated_tasks_path(model):
     """On its generating model, the oracle reaches a generated task's desired shape (the end of
     its generating path, one of the oracle's starts) to within 0.01 mm."""
-    from mjcable import benchgen
+    from mjcable.experiments import benchgen
 
     tasks, _ = benchgen.make_benchmark(
         2, 3, setups=("BMDeform",), families=("inversion", "rotation"), model=model

@@ -12,13 +12,14 @@ import pytest
 from conftest import task_dict
 from qs_plant import QuasiStaticPlant
 
-from mjcable import plants, workspace
+from mjcable import plants
+from mjcable.cables.shape_model import ElasticaModel
+from mjcable.core import workspace
+from mjcable.core.geometry import poses_from_shape, segment_angles
+from mjcable.core.task import task_from_dict
 from mjcable.errors import ConfigError
-from mjcable.geometry import poses_from_shape, segment_angles
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.runner import RunConfig, run_task
-from mjcable.shape_model import ElasticaModel
-from mjcable.task import task_from_dict
 
 plants.PLANTS.setdefault("quasi-static", "qs_plant:QuasiStaticPlant")
 plants.PLANTS.setdefault("kicked-quasi-static", "test_route:KickedPlant")

@@ -9,11 +9,11 @@ import pytest
 from conftest import TASKS
 
 from mjcable import planners, plants
+from mjcable.core.metrics import shape_metrics
+from mjcable.core.task import load_task
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.metrics import shape_metrics
 from mjcable.planners.base import Planner
 from mjcable.runner import RunConfig, run_task
-from mjcable.task import load_task
 
 plants.PLANTS.setdefault("quasi-static", "qs_plant:QuasiStaticPlant")
 plants.PLANTS.setdefault("nan-plant", "test_runner:NanPlant")

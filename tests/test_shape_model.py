@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
+from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
 
 N, L = 10, 0.7
 LS = L / (N - 1)

@@ -12,9 +12,7 @@ from conftest import TASKS, straight, task_dict
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mjcable.errors import TaskError
-from mjcable.reachability import arclength_weights, chain_statics
-from mjcable.task import (
+from mjcable.core.task import (
     START_TANGENT_ATOL,
     Cable,
     Task,
@@ -25,6 +23,8 @@ from mjcable.task import (
     task_from_dict,
     task_to_toml,
 )
+from mjcable.errors import TaskError
+from mjcable.experiments.oracle import arclength_weights, chain_statics
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -34,11 +34,11 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from mjcable.core.metrics import point_errors
+from mjcable.core.path import generate_path
+from mjcable.core.task import Task, load_task
 from mjcable.episode import Episode
 from mjcable.errors import ConfigError, MjcableError, RunFailure
-from mjcable.metrics import point_errors
-from mjcable.path import generate_path
-from mjcable.task import Task, load_task
 
 REWARDS = ("desired", "profile")
 #: Observation bounds: metres for points, metres and radians (unwrapped) for poses.
@@ -51,7 +51,7 @@ class ActionError(MjcableError, ValueError):
 
 
 class CableShapeEnv(gymnasium.Env):
-    """See the module docstring. `task`: a :class:`~mjcable.task.Task` or a task file; `model`:
+    """See the module docstring. `task`: a :class:`~mjcable.core.task.Task` or a task file; `model`:
     a plant name (``mass-spring``, ``mujoco``, ``mujoco-iiwa``, ... or ``module:Class``);
     `config`: :class:`~mjcable.runner.RunConfig` fields (dt, eta, tolerances, time limits,
     plant_options)."""

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from mjcable.core.task import Task
 from mjcable.planners.base import Planner
-from mjcable.task import Task
 
 PLANNERS: dict[str, str] = {
     "paper": "mjcable.planners.paper:PaperPlanner",

@@ -6,7 +6,7 @@ The runner calls, in this order:
 0. :meth:`Planner.perceive` on every measurement (default: occluded points filled in);
 1. :meth:`Planner.reset` with the measured shape after the initial settle and the commanded poses;
 2. :meth:`Planner.profiles` once: the intermediate profiles the run goes through, stage by stage
-   (default: Algorithm 1 of the paper, :func:`mjcable.path.generate_path`, from the task's
+   (default: Algorithm 1 of the paper, :func:`mjcable.core.path.generate_path`, from the task's
    initial to its desired shape; a planner that plans its own path overrides it);
 3. :meth:`Planner.plan` every control period, with the current profile;
 4. :meth:`Planner.diagnostics` at the end (plain data for result.json; default: nothing).
@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from mjcable.path import generate_path
+from mjcable.core.path import generate_path
 from mjcable.perception import fill_missing
 
 

@@ -1,8 +1,8 @@
 """The `equilibrium` planner: eq. 5 with a predicted cable shape in place of eqs. 6-7 alone.
 
 Each control step it predicts how the *whole* cable moves when the poses change, from the
-quasi-static shape model (:mod:`mjcable.shape_model`: the inextensible discrete elastica, which
-needs no mass, damping or stiffness magnitudes), and picks the bounded pose change that brings
+quasi-static shape model (:mod:`mjcable.cables.shape_model`: the inextensible discrete elastica,
+which needs no mass, damping or stiffness magnitudes), and picks the bounded pose change that brings
 the measured shape closest to the current profile:
 
     min_dg  || c_meas + J dg - c^kappa ||^2_Q + reg ||dg||^2    s.t.  |dg| <= eta * dt,
@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.planners.base import Planner
-from mjcable.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 
 
 class EquilibriumPlanner(Planner):

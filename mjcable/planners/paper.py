@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjcable.geometry import clamped_points
+from mjcable.core.geometry import clamped_points
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.planners.base import Planner
 

@@ -3,20 +3,21 @@
 Algorithm 1's profiles interpolate the initial and desired shapes point by point; midway they are
 often shapes the cable cannot take (an arch that must become a U passes through a straight,
 full-length profile, the taut bifurcation). This planner searches instead, on its own shape model
-(:class:`~mjcable.shape_model.ElasticaModel`: shape only, no stiffness magnitudes, never the
+(:class:`~mjcable.cables.shape_model.ElasticaModel`: shape only, no stiffness magnitudes, never the
 plant), for a path of poses along which the cable's equilibrium can be followed by continuation:
 
-1. **Goal.** The desired shape's own end poses (:func:`~mjcable.geometry.poses_from_shape`), its
-   angles on the 2 pi sheet of the measured shape, the setup's fixed coordinates kept; the
-   equilibrium there nearest the desired shape, then a Levenberg-Marquardt refinement over the
-   free coordinates (on a finer or mismatched cable the exact poses differ).
+1. **Goal.** The desired shape's own end poses
+   (:func:`~mjcable.core.geometry.poses_from_shape`), its angles on the 2 pi sheet of the
+   measured shape, the setup's fixed coordinates kept; the equilibrium there nearest the desired
+   shape, then a Levenberg-Marquardt refinement over the free coordinates (on a finer or
+   mismatched cable the exact poses differ).
 2. **Edges** are checked by continuation in substeps (`substep` l_s, `substep_rad`) with the
    checks a task generator applies to its paths: no snap (a substep that moves some point more
    than `snap` l_s is split in four, up to three times; a move that stays that large over 1/64
    of a substep is a jump off the branch), stable with margin from folds (softest mode >=
    `min_mode`), slack (end distance <= `max_chord` L, pulled no more than `max_stretch` L),
-   every point inside :data:`mjcable.workspace.BOX`, grippers >= `min_gap` apart and turned
-   no more than :data:`mjcable.workspace.MAX_ABS_PHI`, no self-crossing. Limits the measured
+   every point inside :data:`mjcable.core.workspace.BOX`, grippers >= `min_gap` apart and turned
+   no more than :data:`mjcable.core.workspace.MAX_ABS_PHI`, no self-crossing. Limits the measured
    start or the goal itself breaks are relaxed to their own values. An edge reaches its goal
    only on the goal's branch: the shape continued to the goal poses must match the goal
    equilibrium within `branch_mm` (the same poses can hold an arch and a U).
@@ -73,14 +74,14 @@ from typing import Any
 import numpy as np
 from scipy.linalg import lapack
 
-from mjcable import workspace
+from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
+from mjcable.core import workspace
+from mjcable.core.geometry import poses_from_shape, segment_angles
+from mjcable.core.path import generate_path
 from mjcable.errors import ConfigError
-from mjcable.geometry import poses_from_shape, segment_angles
-from mjcable.path import generate_path
 from mjcable.planners import PlannerContext
 from mjcable.planners.base import Planner
 from mjcable.planners.equilibrium import EquilibriumPlanner
-from mjcable.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 
 #: How far the goal refinement may pull a taut cable beyond its length, as a fraction of L
 #: (the `equilibrium` planner's own limit), and its penalty weight against the shape residual.
@@ -133,9 +134,9 @@ class RoutePlanner(Planner):
       (``ElasticaModel.stretch``), fraction of L: a cable with kinked ends can be taut with its
       ends well within L (seen: 0.92 L, pulled 4e-5 L, which the extensible mass-spring cable
       follows 3-4 mm off the model).
-    - `min_gap` (:data:`mjcable.workspace.MIN_GRIPPER_GAP`, 0.30): least distance between the
+    - `min_gap` (:data:`mjcable.core.workspace.MIN_GRIPPER_GAP`, 0.30): least distance between the
       grippers, m (what the arms' collision avoidance needs). Gripper angles stay within
-      :data:`mjcable.workspace.MAX_ABS_PHI` (wrapped).
+      :data:`mjcable.core.workspace.MAX_ABS_PHI` (wrapped).
     - `substep` (0.1, of l_s) and `substep_rad` (0.05): continuation substeps along an edge.
     - `snap` (0.1, of l_s): a substep moving some point further is refined; a snap if it still
       does at 1/64 of the substep.

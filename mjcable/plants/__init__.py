@@ -1,7 +1,7 @@
 """Plants: anything that holds a cable, takes end-effector poses and returns the measured points.
 
 A plant is built from a task (`Plant(task, **options)`), starts holding the task's initial shape
-at the poses that shape implies (:func:`mjcable.geometry.poses_from_shape`), and is driven by
+at the poses that shape implies (:func:`mjcable.core.geometry.poses_from_shape`), and is driven by
 :meth:`Plant.move`. It never sees the planner, and the planner never sees it: the runner passes
 measured points one way and poses the other.
 
@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from mjcable.core.task import Task
 from mjcable.errors import ConfigError
 from mjcable.plants.base import Plant
-from mjcable.task import Task
 
 #: name -> "module:Class". Imported lazily so the mass-spring plant needs no MuJoCo.
 PLANTS: dict[str, str] = {

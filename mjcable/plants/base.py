@@ -2,7 +2,7 @@
 
 A plant holds a cable, takes end-effector poses and returns the measured points. It is built
 from a task (``Plant(task, **options)``), starts holding the task's initial shape at the poses
-that shape implies (:func:`mjcable.geometry.poses_from_shape`), and is driven by :meth:`move`.
+that shape implies (:func:`mjcable.core.geometry.poses_from_shape`), and is driven by :meth:`move`.
 It never sees the planner.
 
 Subclasses implement :meth:`measure`, :meth:`poses`, :meth:`move` and :meth:`diagnostics` and
@@ -60,7 +60,7 @@ class Plant:
         return {}
 
     def statics(self) -> Any:
-        """The plant's own quasi-static model (a :class:`~mjcable.shape_model.ElasticaModel`,
+        """The plant's own quasi-static model (a :class:`~mjcable.cables.shape_model.ElasticaModel`,
         its stiffness scatter and discretisation), where it has one: the oracle uses it.
         Default: None."""
         return None

@@ -1,8 +1,8 @@
 """The paper's mass-spring cable (Section 4) as a plant: :class:`MassSpringPlant`.
 
-The physics is :class:`mjcable.massspring.MassSpringCable`; this module adds the plant protocol:
-building the cable from a task (with the task's plant mismatch), interpolating the commanded
-poses per time step, and health checks that turn a bad simulation into a
+The physics is :class:`mjcable.cables.mass_spring.MassSpringCable`; this module adds the plant
+protocol: building the cable from a task (with the task's plant mismatch), interpolating the
+commanded poses per time step, and health checks that turn a bad simulation into a
 :class:`~mjcable.errors.PlantFailure` with a precise reason.
 
 Choices made here
@@ -16,12 +16,12 @@ Choices made here
 - Plant mismatch (the task's ``[plant]``): per-joint stiffness factors
   ``task.plant.joint_factors(N - 2)`` multiply k_b; ``natural_curvature`` is the rest angle of
   every joint. The clamp springs of ``clamp="corrected"`` take the adjacent joint's factor and
-  half the rest angle (see :mod:`mjcable.massspring`).
+  half the rest angle (see :mod:`mjcable.cables.mass_spring`).
 - The cable starts at rest at ``task.initial``, held at ``task.grasp_poses()`` (the end chords'
   poses for the N-point model); it is not relaxed first, so a mismatched plant starts moving on
   the first step.
 - Steps whose linearisation fails visibly are split by the model (``split_steps`` and
-  ``max_split_depth`` in the diagnostics; see deviation 10 in :mod:`mjcable.massspring`).
+  ``max_split_depth`` in the diagnostics; see deviation 10 in :mod:`mjcable.cables.mass_spring`).
 - Health after every step: a non-finite state raises ``PlantFailure("diverged: ...")``, a strain
   |l_i / l_s - 1| above ``max_strain`` raises ``PlantFailure("overstretched: ...")``, a failed
   linear solve (CG breakdown or no convergence, singular LU) raises
@@ -36,11 +36,11 @@ from typing import Any
 
 import numpy as np
 
+from mjcable.cables.mass_spring import BENDING_LAWS, CLAMPS, SOLVERS, MassSpringCable, SolveFailure
+from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.massspring import BENDING_LAWS, CLAMPS, SOLVERS, MassSpringCable, SolveFailure
 from mjcable.plants import Option, checked_target
 from mjcable.plants.base import Plant
-from mjcable.task import Task
 
 _TWO_PI = 2.0 * math.pi
 
@@ -117,7 +117,7 @@ class MassSpringPlant(Plant):
     def statics(self):
         """The cable's quasi-static shape model, scatter and rest angles included (the limit of
         stiff stretch springs); None for clamp "corrected", which that model does not have."""
-        from mjcable.reachability import plant_statics
+        from mjcable.experiments.oracle import plant_statics
 
         return plant_statics(self.task) if self.model.clamp == "paper" else None
 

@@ -1,9 +1,9 @@
 """The MuJoCo multi-body cable held by two ideal grippers: :class:`MujocoCablePlant`.
 
-The cable is :mod:`mjcable.mjchain`'s capsule chain (M capsules, M - 1 stiff, damped ball
+The cable is :mod:`mjcable.cables.mjchain`'s capsule chain (M capsules, M - 1 stiff, damped ball
 joints) built from the task (its ``[plant]`` mismatch included, see
-:meth:`~mjcable.mjchain.ChainParams.from_task`). Task coordinates are world (x, y); the cable's
-axis lies in the plane z = d/2, just touching a table whose top is z = 0.
+:meth:`~mjcable.cables.mjchain.ChainParams.from_task`). Task coordinates are world (x, y); the
+cable's axis lies in the plane z = d/2, just touching a table whose top is z = 0.
 
 Choices made here
 -----------------
@@ -20,7 +20,7 @@ Choices made here
   (-pi, pi]); afterwards :meth:`poses` returns ``target`` itself.
 - Plane. By default (``planar=True``) the chain's ball joints become hinges about the plane
   normal, so the cable cannot leave its plane, as in the paper's planar model (plus a pitch
-  hinge in each end capsule when floating, see :func:`mjcable.mjchain.make_planar`: the same
+  hinge in each end capsule when floating, see :func:`mjcable.cables.mjchain.make_planar`: the same
   cable as the arms' plant, where it matters; here it stays at zero). With ball joints
   (``planar=False``) a floating cable pushed together buckles out of the plane as readily as in
   it (measured: up to 105 mm on bideform-tc2 under the planner, 0.13 m pushing the straight cable
@@ -33,16 +33,17 @@ Choices made here
   for the floating cable, sparse Jacobians, Newton and elliptic cones on the table (the fastest
   of each, measured); MuJoCo's auto-reset on bad accelerations is disabled so that a divergence
   is reported, not hidden.
-- The cable starts at rest in ``task.initial`` (laid by :func:`mjcable.mjchain.layout_angles`)
+- The cable starts at rest in ``task.initial`` (laid by
+:func:`mjcable.cables.mjchain.layout_angles`)
   and is not relaxed first. Task shapes are equilibria of the paper's N-point model; the chain
   holds them to micrometres only when it *is* that model (``segments = N - 1``, "paper" ends,
   any law). A finer chain is a better rod: with 20 segments it settles 1.8-11 mm from the
   10-point shapes at the same poses (their discretisation error; ``mjcable validate``, case
   8), so it starts moving on the first step; with other poses it can take every BIDeform and
-  BMDeform desired shape to within 0.7 mm (:mod:`mjcable.taskgen` checks it).
+  BMDeform desired shape to within 0.7 mm (:mod:`mjcable.experiments.taskgen` checks it).
 - Plant mismatch: ``joint_factors`` and ``natural_curvature`` of the task's ``[plant]`` act per
-  chain joint (see :meth:`~mjcable.mjchain.ChainParams.from_task`). A uniform rest curvature or
-  stiffness scale changes the clamps' moments but no clamped equilibrium shape; only the scatter
+  chain joint (see :meth:`~mjcable.cables.mjchain.ChainParams.from_task`). A uniform rest curvature
+  or stiffness scale changes the clamps' moments but no clamped equilibrium shape; only the scatter
   (and dynamics, friction) changes shapes.
 - Health after every move: a non-finite state or any MuJoCo warning raises
   ``PlantFailure("diverged: ...")``; a stretch beyond ``max_strain`` raises
@@ -61,12 +62,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mjcable import mjchain
+from mjcable.cables import mjchain
+from mjcable.core.geometry import wrap_angle
+from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.geometry import wrap_angle
 from mjcable.plants import SEGMENTS, Option, checked_target
 from mjcable.plants.base import Plant
-from mjcable.task import Task
 
 _GRIPPER_MASS = 100.0  # kg; the weld's reaction barely moves it, and it is reset every step
 _MAX_BEND = math.radians(170.0)
@@ -326,9 +327,9 @@ class MujocoCablePlant(Plant):
         self._check()
 
     def statics(self):
-        """The chain's quasi-static model, where it has one (:func:`mjcable.reachability.
+        """The chain's quasi-static model, where it has one (:func:`mjcable.experiments.oracle.
         held_chain_statics`)."""
-        from mjcable.reachability import held_chain_statics
+        from mjcable.experiments.oracle import held_chain_statics
 
         return held_chain_statics(
             self.task, self.params, planar=self.planar, on_table=self.on_table

@@ -25,7 +25,7 @@ in ``tests/test_mujoco_flex.py``)
 * Damping: the flex's Rayleigh coefficient b (s): the bending force gets b times its own
   stiffness times the velocity (Kelvin-Voigt). Default b = sqrt(2) / omega_1, omega_1 the first
   clamped-clamped bending mode: the first mode at zeta = 0.71, the same quasi-static choice as
-  the capsule chain's joints (:attr:`mjcable.mjchain.ChainParams.retardation_time`).
+  the capsule chain's joints (:attr:`mjcable.cables.mjchain.ChainParams.retardation_time`).
 * Mass: lumped, rho h per free vertex (rho h / 2 at a free end); the clamped vertices ride
   with their gripper.
 * Integrator: rod elasticity is supported only by ``discrete`` (implicit in position and
@@ -88,11 +88,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mjcable.core.geometry import poses_from_shape, resample_by_arclength, wrap_angle
+from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure, TaskError
-from mjcable.geometry import poses_from_shape, resample_by_arclength, wrap_angle
 from mjcable.plants import Option, checked_target
 from mjcable.plants.base import Plant
-from mjcable.task import Task
 
 END_TREATMENTS = ("corrected", "paper")
 
@@ -363,9 +363,9 @@ def rod_vertices(model: mujoco.MjModel, data: mujoco.MjData, handles: RodHandles
 def layout(params: RodParams, points: np.ndarray) -> np.ndarray:
     """(n + 1, 2) vertex positions with every edge exactly h long, laying the rod along the
     polyline `points` (K, 2) from its first point to its last, the end edges along the
-    polyline's end chords (:func:`mjcable.mjchain.layout_angles`). Raises ValueError if the
+    polyline's end chords (:func:`mjcable.cables.mjchain.layout_angles`). Raises ValueError if the
     ends are farther apart than the rod spans."""
-    from mjcable.mjchain import layout_angles
+    from mjcable.cables.mjchain import layout_angles
 
     like = SimpleNamespace(
         length=params.length, segment_lengths=np.full(params.elements, params.spacing)
@@ -378,11 +378,11 @@ def layout(params: RodParams, points: np.ndarray) -> np.ndarray:
 def imperfection(points: np.ndarray) -> np.ndarray:
     """`points` (n + 1, 2), or, where they lie exactly on a line (every turning angle below
     1e-9 rad), the same with turning angles 1e-5 cos(2 pi s / L) added: the first
-    clamped-clamped buckling mode, as :func:`mjcable.mjchain.imperfection` gives the chain
+    clamped-clamped buckling mode, as :func:`mjcable.cables.mjchain.imperfection` gives the chain
     (about 2 micrometres of shape). A perfectly straight rod pushed together never buckles: its
     edges give instead (measured on bmdeform-tc1, ends 1 cm closer: strain 2.1 %, no buckle;
     with this, it bows 45 mm to its left at strain < 0.1 %), the same way every run."""
-    from mjcable.mjchain import IMPERFECTION
+    from mjcable.cables.mjchain import IMPERFECTION
 
     pts = np.asarray(points, float)
     chords = np.diff(pts, axis=0)

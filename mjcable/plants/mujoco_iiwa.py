@@ -4,11 +4,11 @@ Scene (``models/scene.xml``; layout and reasons in ``models/README.md``). The tw
 upside down from an overhead gantry above a table: bases 1.806 m above the floor at
 (0.2, 0) (arm 1, holds cable end 1) and (0.5, 0) (arm 2, end 2); the task plane is z = 0.76 m
 and task (x, y) = world (x, y). A hanging arm reaches a full disc of radius ~0.65 m in the
-plane with its tool pointing down, so both arms reach all of :data:`mjcable.workspace.BOX`
+plane with its tool pointing down, so both arms reach all of :data:`mjcable.core.workspace.BOX`
 (an upright arm's tool-down reach is an annulus around its base, and two annuli cannot both
 cover a box the tasks fit in). Each flange carries our gripper (``models/gripper.xml``) with
 the cable end clamped at its ``tcp`` site (x along the cable, z along the tool axis); the
-chain (:mod:`mjcable.mjchain`) is rigid in arm 1's gripper and welded to arm 2's.
+chain (:mod:`mjcable.cables.mjchain`) is rigid in arm 1's gripper and welded to arm 2's.
 
 Control. Every ``1 / ik_rate`` s, mink differential IK integrates a 14-joint configuration
 towards the commanded planar poses (x, y, phi), each mapped to the tcp pose "tool axis down,
@@ -35,14 +35,13 @@ arms' physics contacts are off: the IK keeps them apart.
 Planarity. By default (``planar=True``) the chain's M - 1 ball joints are turned into hinges
 about the plane normal (same stiffness, damping and armature): the cable stays in its plane, as
 in the paper, and the physics is ~1.5x cheaper. The two end capsules also get a pitch hinge
-(:func:`mjcable.mjchain.make_planar`), so that the arms' sub-millimetre tracking errors out of
-the plane tilt the chain instead of opening the weld (without them: 1.02 mm out of the plane
-on bmdeform-tc1; with them 0.12 mm). With ``planar=False`` (mjchain's ball joints) a
-floating cable pushed together buckles out of the plane as readily as in it: the planar
-equilibrium is out-of-plane unstable (with ideal grippers, 5 of the 12 BIDeform/BMDeform tasks
-left the plane by 20-105 mm under the planner; see the README). ``on_table=True`` supports
-such a cable physically, at ~3-7x the cost per step (contacts). ``max_plane_deviation_m``
-in :meth:`diagnostics` reports the excursion.
+(:func:`mjcable.cables.mjchain.make_planar`), so that the arms' sub-millimetre tracking errors out
+of the plane tilt the chain instead of opening the weld (without them: 1.02 mm out of the plane on
+bmdeform-tc1; with them 0.12 mm). With ``planar=False`` (mjchain's ball joints) a floating cable
+pushed together buckles out of the plane as readily as in it: the planar equilibrium is out-of-plane
+unstable (with ideal grippers, 5 of the 12 BIDeform/BMDeform tasks left the plane by 20-105 mm under
+the planner; see the README). ``on_table=True`` supports such a cable physically, at ~3-7x the cost
+per step (contacts). ``max_plane_deviation_m`` in :meth:`diagnostics` reports the excursion.
 """
 
 from __future__ import annotations
@@ -58,12 +57,13 @@ import mink
 import mujoco
 import numpy as np
 
-from mjcable import menagerie, mjchain, resources
+from mjcable import menagerie, resources
+from mjcable.cables import mjchain
+from mjcable.core.geometry import wrap_angle
+from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.geometry import wrap_angle
 from mjcable.plants import SEGMENTS, Option, checked_target
 from mjcable.plants.base import Plant
-from mjcable.task import Task
 
 #: The packaged MJCF folder (our own models; the iiwa comes from the Menagerie).
 MODELS = resources.models_dir()
@@ -291,7 +291,7 @@ def tcp_rotation(phi: float) -> np.ndarray:
     return np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
 
 
-#: The gripper frame of :mod:`mjcable.mjchain` (x along the cable, z up, normal to the plane)
+#: The gripper frame of :mod:`mjcable.cables.mjchain` (x along the cable, z up, normal to the plane)
 #: in the gripper body: at the tcp, turned half a turn about x.
 _CHAIN_FRAME = (np.array([0.0, 0.0, 0.1]), np.array([0.0, 1.0, 0.0, 0.0]))
 
@@ -609,7 +609,7 @@ class MujocoIiwaPlant(Plant):
     `friction` instead of floating in the plane), `planar` (default: the chain's ball joints
     become hinges about the plane normal, so the cable cannot leave the plane, as in the
     paper; False keeps mjchain's ball joints, see the module docstring), `bending_law` /
-    `end_treatment` (see :mod:`mjcable.mjchain`), `unreachable_mm` / `unreachable_deg` /
+    `end_treatment` (see :mod:`mjcable.cables.mjchain`), `unreachable_mm` / `unreachable_deg` /
     `grace_s` (the unreachable-target test), `max_gap_mm` (largest opening of the end-2 weld
     before the run fails), `camera` (for :meth:`render`), `ik` (:class:`IKSettings`).
     """
@@ -876,9 +876,9 @@ class MujocoIiwaPlant(Plant):
         self._check_health()
 
     def statics(self):
-        """The chain's quasi-static model, where it has one (:func:`mjcable.reachability.
+        """The chain's quasi-static model, where it has one (:func:`mjcable.experiments.oracle.
         held_chain_statics`)."""
-        from mjcable.reachability import held_chain_statics
+        from mjcable.experiments.oracle import held_chain_statics
 
         return held_chain_statics(
             self.task, self.params, planar=self.planar, on_table=self.on_table
@@ -926,9 +926,9 @@ class MujocoIiwaPlant(Plant):
     ) -> np.ndarray:
         """An RGB frame (height, width, 3) uint8 from the scene camera `camera`, with `markers`
         (name -> (K, 2) task-plane points; "desired" green, "profile" cyan, see
-        :func:`mjcable.video.add_markers`) drawn into the scene. Needs an OpenGL context: set
+        :func:`mjcable.tools.video.add_markers`) drawn into the scene. Needs an OpenGL context: set
         MUJOCO_GL=egl (or osmesa) before mujoco is imported to render off-screen."""
-        from mjcable.video import add_markers
+        from mjcable.tools.video import add_markers
 
         key = (int(width), int(height))
         renderer = self._renderers.get(key)
@@ -1057,8 +1057,8 @@ def demo_task() -> Task:
     (0.66, 0), bulging towards +y."""
     from dataclasses import asdict
 
-    from mjcable.task import task_from_dict
-    from mjcable.taskgen import CABLE_70
+    from mjcable.core.task import task_from_dict
+    from mjcable.experiments.taskgen import CABLE_70
 
     length, n, chord = CABLE_70.length, CABLE_70.points, 0.62
     # Arc of length L and chord c: c = 2 R sin(L / 2R); solve for R by bisection.
@@ -1086,7 +1086,7 @@ def demo_task() -> Task:
 
 def mjchain_resample(points: np.ndarray, n: int) -> np.ndarray:
     """`n` points of the polyline `points` with equal chords (the tasks' spacing rule)."""
-    from mjcable.geometry import resample_by_arclength
+    from mjcable.core.geometry import resample_by_arclength
 
     fine = resample_by_arclength(points, 2000)
     seg = np.linalg.norm(np.diff(fine, axis=0), axis=1).sum() / (n - 1)
@@ -1122,7 +1122,7 @@ def demo_xml() -> str:
         "<!--",
         "  The viewer demo for models/scene.xml (which includes this file): a default cable of",
         "  20 capsules, hinges about the plane normal and a pitch hinge in each end capsule",
-        "  (mjcable.mjchain's chain for the tasks'",
+        "  (mjcable.cables.mjchain's chain for the tasks'",
         "  0.70 m, 4 mm cable, planar as the plant's default, written out), held by two floating",
         '  copies of models/gripper.xml welded to the arms\' flanges, and the keyframe "hold":',
         "  the arms' IK for the cable's end poses. (The",

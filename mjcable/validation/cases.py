@@ -2,13 +2,13 @@
 
 Models
 ------
-:class:`MassSpringModel` wraps :class:`mjcable.massspring.MassSpringCable` (resolution ``n`` =
-its number of points N, spacing l_s = L / (N - 1)); :class:`MujocoChainModel` wraps the capsule
-chain of :mod:`mjcable.mjchain` (``n`` = its number of capsules M; joint spacing L / M with
-"paper" ends, L / (M - 1) with "corrected" ones). Each takes the end treatment ("paper": the
-first segment held rigid, eqs. 6-7; "corrected": second order, see the model modules) and the
-bending law ("continuum": k = E I / l; "paper": eq. 35's k = 3 E I / l) per call, and a
-``stiffness_factor`` that scales every joint (a deliberately wrong model for the tests).
+:class:`MassSpringModel` wraps :class:`mjcable.cables.mass_spring.MassSpringCable` (resolution ``n``
+= its number of points N, spacing l_s = L / (N - 1)); :class:`MujocoChainModel` wraps the capsule
+chain of :mod:`mjcable.cables.mjchain` (``n`` = its number of capsules M; joint spacing L / M with
+"paper" ends, L / (M - 1) with "corrected" ones). Each takes the end treatment ("paper": the first
+segment held rigid, eqs. 6-7; "corrected": second order, see the model modules) and the bending law
+("continuum": k = E I / l; "paper": eq. 35's k = 3 E I / l) per call, and a ``stiffness_factor``
+that scales every joint (a deliberately wrong model for the tests).
 
 How each model is measured
 --------------------------
@@ -52,11 +52,11 @@ from scipy.linalg import eigh
 from scipy.optimize import least_squares
 from scipy.signal import find_peaks
 
-from mjcable import mjchain
-from mjcable.geometry import poses_from_shape, resample_by_arclength, wrap_angle
-from mjcable.massspring import MassSpringCable
+from mjcable.cables import mjchain
+from mjcable.cables.mass_spring import MassSpringCable
+from mjcable.core.geometry import poses_from_shape, resample_by_arclength, wrap_angle
+from mjcable.core.task import Cable
 from mjcable.plants import mujoco_flex as flexrod
-from mjcable.task import Cable
 from mjcable.validation import references as ref
 
 #: The paper's cable (Table 1 / the shipped tasks): L = 0.7 m, d = 4 mm, E = 100 MPa,
@@ -228,7 +228,7 @@ class SettleInfo:
 
 
 class MujocoChainModel:
-    """The :mod:`mjcable.mjchain` capsule chain on :data:`VALIDATION_CABLE` with M capsules.
+    """The :mod:`mjcable.cables.mjchain` capsule chain on :data:`VALIDATION_CABLE` with M capsules.
 
     ``armature``: joint armature (kg m^2); 0 (default) validates the chain's own inertia, None
     takes the plants' default (:attr:`mjchain.ChainParams.joint_armature`)."""
@@ -859,8 +859,8 @@ def law_verdict(records: list[dict]) -> dict[str, str]:
 def shipped_tasks(directory: Path | None = None, limit: int | None = None):
     """The shipped tasks (the package's, or those in `directory`); ``limit``: one per setup,
     at most that many in all (quick runs)."""
+    from mjcable.core.task import find_tasks, load_task
     from mjcable.resources import tasks_dir
-    from mjcable.task import find_tasks, load_task
 
     tasks = [load_task(p) for p in find_tasks(directory or tasks_dir())]
     if limit is not None:
@@ -879,8 +879,8 @@ def stretch_records(tasks, plants=("mass-spring", "mujoco"), settle_s: float = 1
     allow (Table 1), then holds the last poses for ``settle_s``. The plant's own largest strain
     (mass-spring: max |l_i / l_s - 1| after every step; MuJoCo: the weld's gap at gripper 2 over
     l_s, after every move) must stay below :data:`MAX_STRAIN`."""
+    from mjcable.core.path import generate_path
     from mjcable.errors import PlantFailure
-    from mjcable.path import generate_path
     from mjcable.planners import DEFAULT_ETA
     from mjcable.plants import make_plant
 

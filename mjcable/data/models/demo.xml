@@ -1,7 +1,7 @@
 <!--
   The viewer demo for models/scene.xml (which includes this file): a default cable of
   20 capsules, hinges about the plane normal and a pitch hinge in each end capsule
-  (mjcable.mjchain's chain for the tasks'
+  (mjcable.cables.mjchain's chain for the tasks'
   0.70 m, 4 mm cable, planar as the plant's default, written out), held by two floating
   copies of models/gripper.xml welded to the arms' flanges, and the keyframe "hold":
   the arms' IK for the cable's end poses. (The

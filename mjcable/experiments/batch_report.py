@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from mjcable.outputs import safe_name, write_bytes_atomic, write_text_atomic
-from mjcable.plots import plot_boxes, plot_shape_grid
-from mjcable.task import load_task
+from mjcable.core.task import load_task
+from mjcable.experiments.outputs import safe_name, write_bytes_atomic, write_text_atomic
+from mjcable.experiments.plots import plot_boxes, plot_shape_grid
 
 #: The paper's Table 2 (UIDeform, BIDeform) and Table 3 (BMDeform): (e_max, e_mean, e_std) mm.
 PAPER = {
@@ -197,7 +197,7 @@ def seed_table(task_paths: list[str], mismatch, seeds=range(10), tolerance_mm: f
     """For each reachable task, the oracle's best e_mean on the mass-spring cable for the
     mismatch with each of `seeds`: the runs use one draw, and the draw decides what any planner
     can reach."""
-    from mjcable.reachability import oracle_over_seeds
+    from mjcable.experiments.oracle import oracle_over_seeds
 
     seeds = list(seeds)
     lines = [

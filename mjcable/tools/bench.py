@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 
 from mjcable import resources
+from mjcable.core.task import Task
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.planners.base import Planner
-from mjcable.task import Task
 
 PLANNER_TASK = resources.shipped_task("bideform-tc2")
 
@@ -59,7 +59,7 @@ class TimedPlanner(Planner):
 def resampled(task: Task, n: int) -> Task:
     """`task` with N = n points: its shapes resampled by arc length (no longer exact equilibria
     of the cable, which settles first: good enough for timing)."""
-    from mjcable.geometry import resample_by_arclength
+    from mjcable.core.geometry import resample_by_arclength
 
     return dataclasses.replace(
         task,
@@ -75,9 +75,9 @@ def bench_planner(
 ) -> list[dict[str, Any]]:
     """Median plan() wall time per planner and N, over one mass-spring run each (at most 60 s
     simulated). A planner that fails to build or run gets an `error` instead."""
+    from mjcable.core.task import load_task
     from mjcable.planners import planner_names
     from mjcable.runner import RunConfig, run_task
-    from mjcable.task import load_task
 
     base = load_task(task)
     rows = []
@@ -86,7 +86,7 @@ def bench_planner(
         for name in planners or planner_names():
             config = RunConfig(
                 model="mass-spring",
-                planner="mjcable.benchmarks:TimedPlanner",
+                planner="mjcable.tools.bench:TimedPlanner",
                 planner_options={"inner": name},
                 max_sim_s=60.0,
             )
@@ -125,8 +125,8 @@ def format_planner_rows(rows: list[dict[str, Any]]) -> str:
 
 
 def bench_reproduce(tasks: Path | None = None, workers: int | None = None) -> dict:
-    from mjcable.batch import Job, run_batch
-    from mjcable.task import find_tasks
+    from mjcable.core.task import find_tasks
+    from mjcable.experiments.batch import Job, run_batch
 
     workers = workers or min(2, os.cpu_count() or 1)
     paths = find_tasks(tasks or resources.tasks_dir())
@@ -148,8 +148,8 @@ def bench_reproduce(tasks: Path | None = None, workers: int | None = None) -> di
 
 def bench_engines(tasks: Path | None = None, workers: int = 2) -> list[dict[str, Any]]:
     """Wall time of one batch on each engine (see the module docstring)."""
-    from mjcable.batch import Job, run_batch
-    from mjcable.task import find_tasks
+    from mjcable.core.task import find_tasks
+    from mjcable.experiments.batch import Job, run_batch
 
     jobs = [
         Job(str(p), "mass-spring", "equilibrium")
@@ -200,11 +200,11 @@ def run_benchmarks(what: list[str]) -> int:
         what = ["mass-spring", "mujoco", "planner", "reproduce", "engines"]
     out = sys.stdout
     if "mass-spring" in what:
-        from mjcable.bench_massspring import main as mass_spring_main
+        from mjcable.tools.bench_mass_spring import main as mass_spring_main
 
         mass_spring_main()
     if "mujoco" in what:
-        from mjcable.bench_mujoco import main as mujoco_main
+        from mjcable.tools.bench_mujoco import main as mujoco_main
 
         mujoco_main([])
     if "planner" in what:

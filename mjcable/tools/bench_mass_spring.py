@@ -1,4 +1,4 @@
-"""Step-time benchmark of the mass-spring cable (:mod:`mjcable.massspring`).
+"""Step-time benchmark of the mass-spring cable (:mod:`mjcable.cables.mass_spring`).
 
 :func:`step_times` times one simulation step per cable size and solver on a plant-like motion: a
 Table 1 cable (L = 0.7 m, d = 3 mm so that it fits N = 200, Y = 100 MPa, k_d = 25 N s/m,
@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from mjcable.cables.mass_spring import SOLVERS, MassSpringCable, SolveFailure
+from mjcable.core.task import Cable
 from mjcable.errors import PlantFailure
-from mjcable.massspring import SOLVERS, MassSpringCable, SolveFailure
-from mjcable.task import Cable
 
 DEFAULT_NS = (10, 20, 50, 100, 200)
 
@@ -63,8 +63,8 @@ def _time_model(n: int, solver: str, steps: int, repeats: int) -> dict[str, Any]
 
 
 def _time_plant(n: int, solver: str, steps: int, repeats: int) -> float:
+    from mjcable.core.task import Task
     from mjcable.plants.mass_spring import MassSpringPlant
-    from mjcable.task import Task
 
     cable = _cable(n)
     shape = np.zeros((n, 2))

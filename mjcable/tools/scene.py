@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from mjcable import menagerie
+from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
-from mjcable.task import Task
 
 #: The keyframe the exported scene starts from.
 KEYFRAME = "initial"

@@ -6,9 +6,9 @@ the path ends. Only the setup's free coordinates move (UIDeform: end 2; BIDeform
 turns, end 2 is free; BMDeform: all six), so a planner that follows the path exists.
 
 Models (``--model``): ``mass-spring``, the N-point discrete elastica the `equilibrium` planner
-also uses (:class:`~mjcable.shape_model.ElasticaModel`); ``mujoco``, the statics of the plants'
-20-capsule chain (:func:`~mjcable.reachability.chain_statics`, a 21-point elastica) observed at
-the task's N points evenly spaced by arc length, as the MuJoCo plants measure it.
+also uses (:class:`~mjcable.cables.shape_model.ElasticaModel`); ``mujoco``, the statics of the
+plants' 20-capsule chain (:func:`~mjcable.experiments.oracle.chain_statics`, a 21-point elastica)
+observed at the task's N points evenly spaced by arc length, as the MuJoCo plants measure it.
 
 The path is rejected, and another drawn, if at any substep:
 
@@ -20,15 +20,15 @@ The path is rejected, and another drawn, if at any substep:
 * it goes taut (end distance > TAUT_FRACTION * L, or the stiff end spring pulled beyond the
   planners' MAX_STRETCH_FRACTION) or the grippers come closer than workspace.MIN_GRIPPER_GAP
   (0.30 m, what the arms need; not the 0.12 m first asked for);
-* a cable point leaves :data:`mjcable.workspace.BOX` or a gripper pose fails
-  :func:`mjcable.workspace.pose_reachable` (the initial poses with ``start``: each gripper on
+* a cable point leaves :data:`mjcable.core.workspace.BOX` or a gripper pose fails
+  :func:`mjcable.core.workspace.pose_reachable` (the initial poses with ``start``: each gripper on
   its arm's side);
-* the cable crosses itself (:func:`mjcable.geometry.self_intersects` on the model's points) or
-  bends tighter than :func:`mjcable.task.curvature_limit` at a joint of the model;
+* the cable crosses itself (:func:`mjcable.core.geometry.self_intersects` on the model's points) or
+  bends tighter than :func:`mjcable.core.task.curvature_limit` at a joint of the model;
 
 and at the end if the desired shape is within the family's MIN_CHANGE_MM (mean point distance)
 of the initial one, is not what the family promises, or the task fails
-:func:`mjcable.task.task_from_dict`. Each task file gives its initial grasp poses
+:func:`mjcable.core.task.task_from_dict`. Each task file gives its initial grasp poses
 (``shape.initial_poses``): on the ``mujoco`` model the end chords of the N observed points are
 not the grippers' angles (by up to 0.29 rad measured on strongly bent ends).
 
@@ -65,10 +65,10 @@ on neither side).
 A task file carries its family, the model it was made on, its own seed (the path is
 reproducible from it alone), its difficulty and its generating poses (the waypoints the path
 runs through in straight lines of pose space; the oracle's, never a planner's) in the optional
-``[benchmark]`` table (:class:`mjcable.task.BenchmarkInfo`). Difficulty: the gripper translation
-along the path (both ends summed, m), the total |dphi| (rad), the largest |theta_j - theta_{j-1}|
-of the N observed points along the path and the least slack 1 - (largest end distance) / L.
-Task ``i`` of a benchmark has setup and family ``combos[i % len(combos)]`` (setups outer,
+``[benchmark]`` table (:class:`mjcable.core.task.BenchmarkInfo`). Difficulty: the gripper
+translation along the path (both ends summed, m), the total |dphi| (rad), the largest |theta_j -
+theta_{j-1}| of the N observed points along the path and the least slack 1 - (largest end distance)
+/ L. Task ``i`` of a benchmark has setup and family ``combos[i % len(combos)]`` (setups outer,
 families inner, the order of SETUPS and FAMILIES) and draws from ``default_rng(seed_i)``, seed_i
 from ``SeedSequence([seed, i])``: no task depends on another; the same seed gives byte-identical
 files.
@@ -86,12 +86,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcable import workspace
-from mjcable.errors import ConfigError, MjcableError, TaskError
-from mjcable.geometry import resample_by_arclength, segment_angles, self_intersects, unit
-from mjcable.reachability import MAX_STRETCH_FRACTION, arclength_weights, chain_statics
-from mjcable.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
-from mjcable.task import (
+from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
+from mjcable.core import workspace
+from mjcable.core.geometry import resample_by_arclength, segment_angles, self_intersects, unit
+from mjcable.core.task import (
     SETUP_DOF,
     SETUPS,
     BenchmarkInfo,
@@ -101,7 +99,9 @@ from mjcable.task import (
     task_from_dict,
     task_to_toml,
 )
-from mjcable.taskgen import CABLE_50, CABLE_70, MIN_SOFTEST_MODE
+from mjcable.errors import ConfigError, MjcableError, TaskError
+from mjcable.experiments.oracle import MAX_STRETCH_FRACTION, arclength_weights, chain_statics
+from mjcable.experiments.taskgen import CABLE_50, CABLE_70, MIN_SOFTEST_MODE
 
 FAMILIES = ("gentle", "inversion", "c-to-s", "rotation", "translation", "end-rotation")
 #: The setups each family applies to (see the module docstring for why the others cannot).
@@ -679,7 +679,8 @@ def write_benchmark(directory: str | Path, tasks: list[Task]) -> list[Path]:
     for task in tasks:
         path = directory / f"{task.name}.toml"
         path.write_text(
-            "# Made by `mjcable make-benchmark` (mjcable/benchgen.py).\n" + task_to_toml(task)
+            "# Made by `mjcable make-benchmark` (mjcable/experiments/benchgen.py).\n"
+            + task_to_toml(task)
         )
         paths.append(path)
     return paths

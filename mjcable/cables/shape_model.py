@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
-from mjcable.geometry import segment_angles
+from mjcable.core.geometry import segment_angles
 
 
 class EquilibriumNotFound(RuntimeError):

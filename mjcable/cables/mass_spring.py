@@ -19,7 +19,7 @@ are computed vectorised over segments (about 80 small ufunc calls with prealloca
 precomputed views, no Python loop over points) and summed into LAPACK band storage by one
 weighted ``bincount`` with precomputed indices; the band system is solved by LAPACK directly
 (``dgbsv``, not the ``solve_banded`` wrapper, whose checks cost more than the solve at N = 10).
-Measured with :mod:`mjcable.bench_massspring`.
+Measured with :mod:`mjcable.tools.bench_mass_spring`.
 
 Deviations from the paper (each one is made where the code says so)
 --------------------------------------------------------------------
@@ -101,7 +101,7 @@ import numpy as np
 from numpy.lib.stride_tricks import as_strided
 from scipy.linalg import lapack, solve_banded
 
-from mjcable.geometry import poses_from_shape, wrap_angle
+from mjcable.core.geometry import poses_from_shape, wrap_angle
 
 CLAMPS = ("paper", "corrected")
 SOLVERS = ("banded", "cg")
@@ -126,7 +126,7 @@ class SolveFailure(ArithmeticError):
 
 
 def bending_stiffness(cable: Any, bending_law: str = "continuum") -> float:
-    """Joint stiffness k_b in N m / rad for a :class:`mjcable.task.Cable` (deviation 3)."""
+    """Joint stiffness k_b in N m / rad for a :class:`mjcable.core.task.Cable` (deviation 3)."""
     if bending_law not in BENDING_LAWS:
         raise ValueError(f"bending_law must be one of {BENDING_LAWS}, got {bending_law!r}")
     factor = 3.0 if bending_law == "paper" else 1.0
@@ -408,7 +408,7 @@ class MassSpringCable:
         rest_angle: float | np.ndarray = 0.0,
         **options: Any,
     ) -> MassSpringCable:
-        """Build from a :class:`mjcable.task.Cable`: k_l (eq. 34), k_b (deviation 3) times the
+        """Build from a :class:`mjcable.core.task.Cable`: k_l (eq. 34), k_b (deviation 3) times the
         per-joint ``joint_factors`` (N-2,), lumped masses (deviation 1), k_d = cable.damping."""
         N = cable.points
         l_s = cable.segment_length

@@ -5,7 +5,7 @@
   `success: false` and its `reason`, and the others go on.
 - The driver writes each job's folder `OUT/runs/<task>__<model>__<planner>[__mismatch[-seedS]]/`
   the moment the job comes back, every file atomically and `result.json` last
-  (:func:`mjcable.pipeline.store`), the same way for every engine.
+  (:func:`mjcable.experiments.pipeline.store`), the same way for every engine.
 - `resume=True` skips jobs whose `result.json` exists and was made with the same job key (the
   job and its task file's contents; jobs that crashed are run again), so an interrupted batch
   (Ctrl-C, kill) picks up where it stopped; the final tables equal an uninterrupted batch's
@@ -27,8 +27,8 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from mjcable.outputs import safe_name
-from mjcable.task import PlantMismatch
+from mjcable.core.task import PlantMismatch
+from mjcable.experiments.outputs import safe_name
 
 #: The `[plant]` table used by `--mismatch` (issue 2's example).
 DEFAULT_MISMATCH = PlantMismatch(
@@ -55,7 +55,7 @@ class Job:
     @property
     def name(self) -> str:
         """The job's folder name under ``runs/``: from the task file's name (unique within a
-        folder), made safe and bounded (:func:`mjcable.outputs.safe_name`)."""
+        folder), made safe and bounded (:func:`mjcable.experiments.outputs.safe_name`)."""
         stem = safe_name(Path(self.task_path).stem)
         variant = ""
         if self.mismatch:
@@ -88,9 +88,9 @@ def compute_job(
 ) -> tuple[dict[str, Any], dict[str, bytes]]:
     """Run one job; returns its summary and the bytes of its other files. Writes nothing (the
     driver does, as results arrive) and never raises: a crash becomes a failed result."""
-    from mjcable.pipeline import artifacts, execute
+    from mjcable.core.task import load_task_text
+    from mjcable.experiments.pipeline import artifacts, execute
     from mjcable.runner import RunConfig
-    from mjcable.task import load_task_text
 
     start = time.perf_counter()
     files: dict[str, bytes] = {}
@@ -136,7 +136,7 @@ def _stamped(job: Job, summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def store_job(out_dir: Path, job: Job, summary: dict[str, Any], files: dict[str, bytes]) -> None:
-    from mjcable.pipeline import store
+    from mjcable.experiments.pipeline import store
 
     store(Path(out_dir) / "runs" / job.name, summary, files)
 
@@ -260,8 +260,8 @@ def run_batch(
     oracle: bool = False,
 ) -> list[dict[str, Any]]:
     """Run the jobs on `engine` ("local": `workers` processes; "ray": a Ray cluster, see
-    :mod:`mjcable.ray_engine`) and write each job's folder as it finishes; returns the summaries
-    in job order. With `oracle`, every run gets the oracle's best on its plant."""
+    :mod:`mjcable.experiments.ray_engine`) and write each job's folder as it finishes; returns the
+    summaries in job order. With `oracle`, every run gets the oracle's best on its plant."""
     out_dir.mkdir(parents=True, exist_ok=True)
     results: dict[int, dict[str, Any]] = {}
     todo = []
@@ -275,7 +275,7 @@ def run_batch(
         sys.stderr.write(f"resuming: {len(results)} of {len(jobs)} jobs already done\n")
     texts = {i: read_task_text(jobs[i]) for i in todo}
     if engine == "ray":
-        from mjcable.ray_engine import run_on_ray
+        from mjcable.experiments.ray_engine import run_on_ray
 
         stream = run_on_ray(jobs, todo, texts, plots, oracle, address=address, workers=workers)
     else:

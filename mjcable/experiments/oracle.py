@@ -3,11 +3,11 @@ whose desired shape breaks the clamp (TC2, TC4, TC6), how close one arm could ge
 mismatched cable, how close any planner could get (an oracle that knows the plant's statics).
 
 Levenberg-Marquardt over the setup's free pose coordinates on the planner's shape model
-(:mod:`mjcable.shape_model`), every trial pose reached by branch continuation from the initial
-equilibrium, from several starts (the initial poses, the free coordinates put at the desired
-shape's poses, and for a generated task the end of its generating path); the lowest mean error
-wins. It ignores velocity bounds and stages: a lower bound
-on any planner's error on the nominal cable (up to local minima, hence the starts).
+(:mod:`mjcable.cables.shape_model`), every trial pose reached by branch continuation from the
+initial equilibrium, from several starts (the initial poses, the free coordinates put at the desired
+shape's poses, and for a generated task the end of its generating path); the lowest mean error wins.
+It ignores velocity bounds and stages: a lower bound on any planner's error on the nominal cable (up
+to local minima, hence the starts).
 
 The model may be finer than the task (the MuJoCo chain's statics, :func:`chain_statics`): its
 points are then observed as the plant measures them, N points evenly spaced by arc length, a
@@ -20,15 +20,16 @@ from dataclasses import replace
 
 import numpy as np
 
-from mjcable.geometry import poses_from_shape, resample_by_arclength
-from mjcable.metrics import shape_metrics
-from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
-from mjcable.task import PlantMismatch, Task
+from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
+from mjcable.core.geometry import poses_from_shape, resample_by_arclength
+from mjcable.core.metrics import shape_metrics
+from mjcable.core.task import PlantMismatch, Task
 
 
 def arclength_weights(n_model: int, n: int) -> np.ndarray:
     """(n, n_model) linear map from the points of an equal-segment polyline to n points evenly
-    spaced along it by arc length (what :func:`~mjcable.geometry.resample_by_arclength` does)."""
+    spaced along it by arc length (what :func:`~mjcable.core.geometry.resample_by_arclength`
+    does)."""
     s = np.linspace(0.0, n_model - 1.0, n)  # arc length in segments
     k = np.minimum(np.floor(s).astype(int), n_model - 2)
     frac = s - k
@@ -159,7 +160,7 @@ def chain_statics(task: Task, segments: int = 20) -> ElasticaModel:
     capsules along the grippers' phi. That is the discrete elastica with M + 1 points and the
     chain's joint stiffnesses and rest angles (a chain of N - 1 capsules *is* the planner's
     model)."""
-    from mjcable.mjchain import ChainParams
+    from mjcable.cables.mjchain import ChainParams
 
     params = ChainParams.from_task(task, segments=segments, end_treatment="paper")
     k = params.joint_stiffness
@@ -170,7 +171,7 @@ def chain_statics(task: Task, segments: int = 20) -> ElasticaModel:
 
 def held_chain_statics(task: Task, params, *, planar: bool, on_table: bool) -> ElasticaModel | None:
     """:func:`chain_statics` for a MuJoCo plant's chain (`params`, a
-    :class:`~mjcable.mjchain.ChainParams`), or None where that is not its statics: on a table
+    :class:`~mjcable.cables.mjchain.ChainParams`), or None where that is not its statics: on a table
     (friction makes them path-dependent), with ball joints (the cable may leave its plane),
     with other than "paper" ends, or with fewer than 4 capsules (too few for the model)."""
     if on_table or not planar or params.end_treatment != "paper" or params.segments < 4:

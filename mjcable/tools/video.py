@@ -35,7 +35,7 @@ OTHER_COLOURS = ((1.0, 0.3, 0.8, 0.9), (0.6, 0.4, 1.0, 0.9), (1.0, 0.55, 0.0, 0.
 def check_video_path(path: Path, flag: str = "--video") -> Path:
     """`path` if an MP4 can be written there: a name ending in .mp4 that is not a folder, in a
     folder that exists or can be made and is writable. Raises ConfigError naming `flag`."""
-    from mjcable.outputs import prepare_output_dir
+    from mjcable.experiments.outputs import prepare_output_dir
 
     if path.suffix.lower() != ".mp4":
         raise ConfigError(f"{flag}: expected a file name ending in .mp4, got {str(path)!r}")

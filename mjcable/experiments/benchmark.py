@@ -3,8 +3,8 @@ apart.
 
 Tasks come from `mjcable make-benchmark` (each with a ``[benchmark]`` table: its family and
 difficulty; any task file without one counts as family ``-``). Every run also gets the oracle's
-best on its plant's own statics (:func:`mjcable.pipeline.execute` with ``oracle=True``), so the
-report can give each planner's gap to what was possible.
+best on its plant's own statics (:func:`mjcable.experiments.pipeline.execute` with ``oracle=True``),
+so the report can give each planner's gap to what was possible.
 
 Files in ``--out``: ``runs/<job>/result.json`` (+ ``log.npz``; per-run plots with ``--plots``),
 ``results.csv`` / ``results.json`` (one row per run), ``report.md`` with
@@ -32,11 +32,11 @@ from typing import Any
 
 import numpy as np
 
-from mjcable.batch import Job, run_batch
+from mjcable.core.task import find_tasks, load_task, tomllib
 from mjcable.errors import ConfigError
-from mjcable.outputs import write_bytes_atomic, write_json_atomic, write_text_atomic
+from mjcable.experiments.batch import Job, run_batch
+from mjcable.experiments.outputs import write_bytes_atomic, write_json_atomic, write_text_atomic
 from mjcable.perception import Perception
-from mjcable.task import find_tasks, load_task, tomllib
 
 #: Difficulty measures kept in a task's [benchmark] table, with the axis label of their plot.
 DIFFICULTY = {
@@ -358,7 +358,7 @@ def _save(fig, path: Path) -> None:
 
 def worst_runs(out: Path, rows, jobs: list[Job], summaries, count: int = 10) -> list[str]:
     """The `count` runs with the largest e_mean, each with a shape plot in worst/."""
-    from mjcable.plots import plot_run_shapes
+    from mjcable.experiments.plots import plot_run_shapes
 
     order = sorted(
         range(len(rows)),

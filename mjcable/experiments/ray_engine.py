@@ -6,7 +6,7 @@
 mid-run (killed, out of memory, its node lost) is retried up to :data:`MAX_RETRIES` times,
 so nothing is lost: the run is simply redone, and a run is deterministic. Workers get the task
 text and return the summary and the files' bytes; the driver writes them as they arrive
-(:func:`mjcable.batch.run_batch`), exactly as the local engine does.
+(:func:`mjcable.experiments.batch.run_batch`), exactly as the local engine does.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def run_on_ray(
 ) -> Iterator[tuple[int, dict[str, Any], dict[str, bytes]]]:
     """Yield (index, summary, files) for each job in `todo` as its Ray task finishes."""
     ray = _ray()
-    from mjcable.batch import _died, compute_job
+    from mjcable.experiments.batch import _died, compute_job
 
     env = {k: os.environ[k] for k in _FORWARDED_ENV if k in os.environ}
     started_here = not ray.is_initialized()

@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from mjcable.outputs import write_bytes_atomic, write_json_atomic
+from mjcable.core.task import Task
+from mjcable.experiments.outputs import write_bytes_atomic, write_json_atomic
 from mjcable.runner import RunConfig, RunResult, run_task
-from mjcable.task import Task
 
 #: How far above the oracle's best e_mean (mm) a run on a mismatched plant may end.
 ORACLE_MARGIN_MM = 0.2
@@ -42,8 +42,8 @@ def execute(
     """Run `task` and complete its summary with the error bounds and the verdict. With
     `oracle`, the oracle's best on the plant's statics is computed for every run (the
     benchmark's gap to it), not only where the plant differs from the planner's model."""
-    from mjcable.reachability import best_error, error_bounds
-    from mjcable.shape_model import ElasticaModel, EquilibriumNotFound
+    from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
+    from mjcable.experiments.oracle import best_error, error_bounds
 
     result = run_task(task, config, progress=progress, frame_sink=frame_sink)
     summary = result.summary
@@ -87,7 +87,7 @@ def artifacts(result: RunResult, title: str, plots: bool = True) -> dict[str, by
     np.savez_compressed(buffer, **result.log.arrays(), profiles=np.array(result.profiles))
     files["log.npz"] = buffer.getvalue()
     if plots:
-        from mjcable.plots import plot_run_error, plot_run_shapes
+        from mjcable.experiments.plots import plot_run_error, plot_run_shapes
 
         buffer = io.BytesIO()
         plot_run_shapes(buffer, result.task, result.profiles, result.final_shape, title)

@@ -85,7 +85,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mjcable.geometry import resample_by_arclength, wrap_angle
+from mjcable.core.geometry import resample_by_arclength, wrap_angle
 
 BENDING_LAWS = ("continuum", "paper")
 END_TREATMENTS = ("paper", "corrected", "grasp")
@@ -97,7 +97,8 @@ _BETA1 = 4.730040744862704
 @dataclass(frozen=True)
 class ChainParams:
     """Everything :func:`add_chain` needs. Build it from a task with :meth:`from_task` (applies
-    the task's ``[plant]`` table) or from a :class:`~mjcable.task.Cable` with :meth:`from_cable`.
+    the task's ``[plant]`` table) or from a :class:`~mjcable.core.task.Cable` with
+    :meth:`from_cable`.
     """
 
     length: float  # L, m
@@ -186,7 +187,8 @@ class ChainParams:
 
     @classmethod
     def from_cable(cls, cable: Any, **overrides: Any) -> ChainParams:
-        """Physical parameters from a :class:`~mjcable.task.Cable`, the rest from `overrides`."""
+        """Physical parameters from a :class:`~mjcable.core.task.Cable`, the rest from
+        `overrides`."""
         base = dict(
             length=cable.length,
             diameter=cable.diameter,
@@ -556,7 +558,7 @@ def layout_angles(
     frame, absolute angles in that frame).
 
     The end capsules point along `end_angles` (default: the polyline's first and last chords,
-    i.e. the grippers' phi of :func:`~mjcable.geometry.poses_from_shape`); the interior ones
+    i.e. the grippers' phi of :func:`~mjcable.core.geometry.poses_from_shape`); the interior ones
     start from the polyline resampled at the chain's node arc lengths and are corrected, by the
     smallest change (Gauss-Newton, minimum norm), so that the chain's tip lands exactly on the
     polyline's last point. Raises ValueError if the ends are farther apart than the chain spans.

@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from mjcable import workspace
+from mjcable.core import workspace
+from mjcable.core.geometry import poses_from_shape, segment_angles, self_intersects
 from mjcable.errors import TaskError
-from mjcable.geometry import poses_from_shape, segment_angles, self_intersects
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -73,7 +73,7 @@ START_TANGENT_ATOL = 0.15
 #: How closely given grasp poses (``shape.initial_poses``, ``benchmark.generating_poses``) must
 #: hold their shape's end points, m (the shape model's stiff end spring gives way by micrometres).
 POSE_ATOL = 1e-5
-#: The statics a benchmark task can be made on (mjcable.benchgen.MODELS).
+#: The statics a benchmark task can be made on (mjcable.experiments.benchgen.MODELS).
 BENCHMARK_MODELS = ("mass-spring", "mujoco")
 
 
@@ -157,8 +157,9 @@ class PlantMismatch:
 
 @dataclass(frozen=True)
 class BenchmarkInfo:
-    """How a generated task was made (the optional `[benchmark]` table; mjcable.benchgen).
-    Planners never see it: the generating poses are for the oracle only."""
+    """How a generated task was made (the optional `[benchmark]` table;
+    mjcable.experiments.benchgen). Planners never see it: the generating poses are for the oracle
+    only."""
 
     family: str
     model: str  # the statics it was generated on, one of BENCHMARK_MODELS
@@ -211,7 +212,8 @@ class Task:
 
     def grasp_poses(self) -> np.ndarray:
         """(2, 3) the poses that hold the initial shape: `initial_poses` where given, else the
-        end chords' (:func:`~mjcable.geometry.poses_from_shape`, exact for the N-point model)."""
+        end chords' (:func:`~mjcable.core.geometry.poses_from_shape`, exact for the N-point
+        model)."""
         if self.initial_poses is not None:
             return self.initial_poses.copy()
         return poses_from_shape(self.initial)

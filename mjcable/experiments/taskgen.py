@@ -4,7 +4,7 @@ Each test case is given by grasp poses: the initial shape is the cable's equilib
 initial poses (reached by continuation from a straight cable, so it is at rest), and the desired
 shape is the equilibrium reached by moving the poses linearly from the initial to the goal poses
 (continuation along that path, so the desired shape is on a branch the cable can actually take).
-Both come from :class:`mjcable.shape_model.ElasticaModel`, the limit of the mass-spring model
+Both come from :class:`mjcable.cables.shape_model.ElasticaModel`, the limit of the mass-spring model
 with rigid stretch springs; shapes depend on no stiffness magnitude.
 
 UIDeform and BIDeform share their six cases (Fig. 5, L = 0.70 m): TC1, TC3, TC5 keep end 1's
@@ -15,10 +15,10 @@ BMDeform has six cases of its own (Fig. 9, L = 0.50 m), far from the initial sha
 The tasks must test the planner, not the difference between the cable models: every desired
 shape (an equilibrium of the 10-point model) must also be one the 20-capsule MuJoCo chain can
 take to within MAX_MODEL_GAP_MM (mean error, poses optimised on the chain's statics,
-:func:`mjcable.reachability.chain_statics`). The two discretisations disagree by about 2 mm per
-radian of the sharpest joint bend, so the BIDeform poses keep every bend below about 0.35 rad
-(BMDeform, with its shorter segments, up to 0.43 rad; the first version of these cases bent up
-to 0.72 rad and left gaps of 0.9-1.7 mm, which no planner could close on the chain).
+:func:`mjcable.experiments.oracle.chain_statics`). The two discretisations disagree by about 2 mm
+per radian of the sharpest joint bend, so the BIDeform poses keep every bend below about 0.35 rad
+(BMDeform, with its shorter segments, up to 0.43 rad; the first version of these cases bent up to
+0.72 rad and left gaps of 0.9-1.7 mm, which no planner could close on the chain).
 
 Run `mjcable make-tasks` to rewrite the files (the package's, ``mjcable/data/tasks``, linked
 from the repository's ``tasks/``); they are deterministic.
@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 
 from mjcable import resources
-from mjcable.geometry import resample_by_arclength, segment_angles, unit
-from mjcable.reachability import best_error, chain_statics
-from mjcable.shape_model import ElasticaModel
-from mjcable.task import Cable, Task, task_from_dict, task_to_toml
+from mjcable.cables.shape_model import ElasticaModel
+from mjcable.core.geometry import resample_by_arclength, segment_angles, unit
+from mjcable.core.task import Cable, Task, task_from_dict, task_to_toml
+from mjcable.experiments.oracle import best_error, chain_statics
 
 #: Desired shapes must be well inside their branch: near a fold (a snap-through) the softest
 #: mode of the cable goes to zero, mm of pose error become cm of shape error and a dynamic cable
@@ -247,8 +247,8 @@ def write_tasks(directory: str | Path | None = None) -> list[Path]:
     for task in make_tasks():
         path = directory / f"{task.name}.toml"
         path.write_text(
-            "# Made by `mjcable make-tasks` (mjcable/taskgen.py); edit the poses there.\n"
-            + task_to_toml(task)
+            "# Made by `mjcable make-tasks` (mjcable/experiments/taskgen.py); "
+            "edit the poses there.\n" + task_to_toml(task)
         )
         paths.append(path)
     return paths

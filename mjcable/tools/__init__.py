@@ -1,0 +1,2 @@
+"""Tools around the suite: the exported and viewed MJCF scene, off-screen video, speed
+benchmarks."""
