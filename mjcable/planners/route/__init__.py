@@ -1,0 +1,75 @@
+"""The `route` planner: plans a gripper path through the cable's stable equilibria, then follows it.
+
+Algorithm 1's profiles interpolate the initial and desired shapes point by point; midway they are
+often shapes the cable cannot take (an arch that must become a U passes through a straight,
+full-length profile, the taut bifurcation). This planner searches instead, on its own shape model
+(:class:`~mjcable.cables.shape_model.ElasticaModel`: shape only, no stiffness magnitudes, never the
+plant), for a path of poses along which the cable's equilibrium can be followed by continuation:
+
+1. **Goal.** The desired shape's own end poses
+   (:func:`~mjcable.core.geometry.poses_from_shape`), its angles on the 2 pi sheet of the
+   measured shape, the setup's fixed coordinates kept; the equilibrium there nearest the desired
+   shape, then a Levenberg-Marquardt refinement over the free coordinates (on a finer or
+   mismatched cable the exact poses differ).
+2. **Edges** are checked by continuation in substeps (`substep` l_s, `substep_rad`) with the
+   checks a task generator applies to its paths: no snap (a substep that moves some point more
+   than `snap` l_s is split in four, up to three times; a move that stays that large over 1/64
+   of a substep is a jump off the branch), stable with margin from folds (softest mode >=
+   `min_mode`), slack (end distance <= `max_chord` L, pulled no more than `max_stretch` L),
+   every point inside :data:`mjcable.core.workspace.BOX`, grippers >= `min_gap` apart and turned
+   no more than :data:`mjcable.core.workspace.MAX_ABS_PHI`, no self-crossing. Limits the measured
+   start or the goal itself breaks are relaxed to their own values. An edge reaches its goal
+   only on the goal's branch: the shape continued to the goal poses must match the goal
+   equilibrium within `branch_mm` (the same poses can hold an arch and a U).
+3. **Search**, cheapest first: (a) the straight pose line; (b) fixed waypoint families (one end
+   or one kind of coordinate first; pull the ends apart, turn one end after the other, come
+   back; for inversions, nearly taut, the ends turned toward the start's bulge, then one after
+   the other toward the goal's; push the ends together first), the waypoints the path does not
+   need dropped afterwards; (c) RRT-Connect in the free pose coordinates with continuation as
+   steering, a start tree and a goal tree (edges without snaps or folds are reversible; trees
+   meet only where their shapes agree), goal-biased, seeded (`seed`), capped by
+   `max_iterations`, then shortcut-smoothed. The path found is replayed forward from the start,
+   which also makes the profiles. Every edge follows the branch with a fail-fast Newton
+   (:class:`~mjcable.planners.route.follower.Follower`), not :meth:`ElasticaModel.solve`, whose
+   globalised fallback finds where a snapping cable lands but costs 10-30 ms a call. A wall-clock
+   cap (`max_plan_s`) is only a safety net: the iteration cap ends a search first, so runs stay
+   deterministic; hitting it is recorded. When nothing reaches the goal, the plan falls back to
+   Algorithm 1's profiles, executed by the `equilibrium` planner, with the reason recorded.
+4. **Profiles** are the equilibria along the path, one wherever some point has moved `lam`
+   (None: 0.5 l_s) since the last and one at every waypoint; the last is the desired shape.
+   Each keeps its planned poses (:meth:`RoutePlanner.planned`).
+
+Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
+
+- The runner passes the profiles it was given, in order; the stage is found by identity (by
+  the nearest profile otherwise). The poses move along the planned path, straight from one
+  planned pose to the next (the path is piecewise linear in the poses, so this is the checked
+  path), all coordinates scaled together so that each stays within its step bound, never past
+  the current stage's planned pose; the last leg ends in an exponential approach
+  (`approach_s`). Once the stage's pose is reached (on the last leg: once the model's shape
+  there is within `handover_mm` of the goal, or the measured error stops improving), the
+  remaining error to the profile is closed by an inner
+  :class:`~mjcable.planners.equilibrium.EquilibriumPlanner` (bounded least squares on the exact
+  model Jacobian), which also closes the loop on the desired shape in the last stage.
+- While moving along the path, the model's equilibrium is followed at the commanded poses.
+  When the measured shape is more than `replan_mm` (mean) from it and settles, on the model,
+  onto another branch (twice in a row, 10 control steps apart), the cable has left the planned
+  branch: the planner searches again from there and the current poses (at most `max_replans`
+  times). The runner cannot take new profiles, so after a replan the planner follows its own
+  new path to its end whatever stage the runner is in, then closes the loop on the desired
+  shape; the runner's remaining intermediate stages end by stalling once the poses stop
+  moving, and its last stage (the desired shape) is the same in both. A replanned path that
+  turns back on itself while the runner is in its last stage can trip the runner's stall test
+  (no progress of the poses or of the error for 1 s) and end the run early.
+
+The modules: :mod:`~mjcable.planners.route.goal` (1), :mod:`~mjcable.planners.route.checks`
+(2, with :mod:`~mjcable.planners.route.follower`), :mod:`~mjcable.planners.route.search` (3),
+:mod:`~mjcable.planners.route.planner` (the options, 4) and
+:mod:`~mjcable.planners.route.execution` (execution).
+"""
+
+from __future__ import annotations
+
+from mjcable.planners.route.planner import RoutePlanner
+
+__all__ = ["RoutePlanner"]

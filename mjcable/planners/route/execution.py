@@ -1,0 +1,180 @@
+"""Execution for the route planner, closed loop on the measured shape: along the planned path
+stage by stage, the branch watched, a replan where the cable has left it (see
+:mod:`mjcable.planners.route`, "Execution")."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjcable.cables.shape_model import EquilibriumNotFound
+from mjcable.planners.base import Planner
+
+#: While the measured shape is far from the model's, test where it settles on the model at most
+#: this often (control steps): one more equilibrium solve, not needed every step.
+SETTLE_EVERY = 10
+#: On the path's last leg, this many control steps without a better measured error hand the
+#: cable to the closed loop.
+HANDOVER_STEPS = 20
+
+
+@dataclass
+class Stage:
+    profile: np.ndarray  # (N, 2), what the runner gets
+    poses: np.ndarray  # (2, 3) planned poses, in the commanded angle sheet
+
+
+class Execution(Planner):
+    """The closed-loop half of :class:`~mjcable.planners.route.RoutePlanner`, which holds the
+    plan (`_stages`, `_internal`, `_cursor`, ...), the model frame (`_model_start`, `_to_model`),
+    `search`, `checks`, `inner` and builds stages (`_stages_from`)."""
+
+    def perceive(self, seen: np.ndarray) -> np.ndarray:
+        """Occluded points (NaN rows) from the model's shape at the poses just reached: the
+        equilibrium followed along the path, or the inner planner's while it closes the loop
+        (a straight interpolation would cut the corners of a bent cable and, followed
+        closed-loop, pull the real cable there); by interpolation before any model state."""
+        missing = np.isnan(seen).any(axis=1)
+        model = self._track if self._track is not None else self.inner.eq
+        if not missing.any() or model is None:
+            return super().perceive(seen)
+        filled = np.array(seen, float)
+        filled[missing] = model.points[missing]
+        return filled
+
+    def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
+        poses = np.asarray(poses, float)
+        if self._delegate or not self._stages:
+            return self.inner.plan(measured, poses, profile)
+        stage = self._stage_of(profile)
+        last = len(self._internal) - 1
+        cap = last if (self._replanned or stage == len(self._stages) - 1) else stage
+        while self._cursor <= cap and np.array_equal(poses, self._internal[self._cursor].poses):
+            self._cursor += 1
+        if self._cursor <= cap:
+            if self._left_branch(measured, poses) and self._replan_from(measured, poses):
+                return self.plan(measured, poses, profile)
+            final_leg = self._cursor == cap == last
+            if not (final_leg and self._hand_over(measured)):
+                return self._toward(poses, self._internal[self._cursor].poses, final_leg)
+            self._cursor = last + 1  # the inner planner takes over
+        # The planned pose of this stage is reached: close the loop on its profile.
+        closing = last if self._cursor > last else cap
+        target_profile = self._internal[closing].profile
+        if self._replanned or closing == last:
+            target_profile = self._desired
+        if self._closed_stage != closing:
+            self.inner.reset(measured, poses)
+            self._closed_stage = closing
+        self._track = None
+        return self.inner.plan(measured, poses, target_profile)
+
+    def _stage_of(self, profile: np.ndarray) -> int:
+        for k, stage in enumerate(self._stages):
+            if stage.profile is profile:
+                return k
+        errors = [float(np.abs(s.profile - profile).max()) for s in self._stages]
+        return int(np.argmin(errors))
+
+    def _toward(self, poses: np.ndarray, target: np.ndarray, slow: bool = False) -> np.ndarray:
+        """Straight toward `target`, every coordinate scaled alike to honour its step bound.
+        With `slow`, the last `approach_s` seconds of travel become an exponential approach
+        with that time constant: stopping at full speed makes a soft cable ring for seconds
+        (seen on mass-spring: +-0.5 mm at the goal after a 1 rad end rotation)."""
+        change = target - poses
+        bound = self.context.step_bound
+        moving = np.abs(change) > 0
+        if not moving.any():
+            return target.copy()
+        ratio = float(np.min(bound[moving] / np.abs(change[moving])))
+        if slow:
+            ratio = min(ratio, self.context.dt / self.approach)
+            if np.all(np.abs(change) <= 1e-3 * bound):  # an exponential never arrives
+                ratio = 1.0
+        if ratio >= 1.0:
+            return target.copy()
+        return poses + change * ratio
+
+    def _hand_over(self, measured: np.ndarray) -> bool:
+        """On the last leg: True once the model's shape at the commanded poses is within
+        `handover_mm` of the goal, or once the measured error to the desired shape has not
+        improved for `HANDOVER_STEPS` control steps (a plant unlike the model: the goal poses
+        are not its best, the closed loop has to find them, and the runner ends a last stage
+        that makes no progress for 1 s). Not while the cable may have left the planned branch:
+        the replan test decides that first."""
+        error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
+        if not self._on_branch:  # maybe off the planned branch: the replan test decides first
+            self._no_better = 0
+        elif error < self._best_final:
+            self._best_final, self._no_better = error, 0
+        else:
+            self._no_better += 1
+        if self._no_better >= HANDOVER_STEPS:
+            return True
+        if self._track is None:
+            return False
+        gap = np.linalg.norm(self._track.points - self._goal_eq.points, axis=1).mean()
+        return float(gap) < self.handover
+
+    def _left_branch(self, measured: np.ndarray, poses: np.ndarray) -> bool:
+        """Follow the model along the commanded poses; True when the measured cable is on
+        another branch (it snapped, or a mismatched plant went elsewhere).
+
+        Far from the model's shape (mean > `replan_mm`) is not enough: a finer or mismatched
+        cable can hold the same branch 10 mm away from the model (seen on the MuJoCo chain in
+        an S shape). The test is where the measured shape settles on the model: on the tracked
+        branch, nothing to do; elsewhere, replan from there. It runs at most every
+        `SETTLE_EVERY` control steps while the shapes stay far apart, and a replan needs two
+        tests in a row that agree."""
+        try:
+            if self._track is None:
+                self._track = self._model_start(measured, poses)
+            else:
+                model_poses = self._to_model(poses)
+                self._track = self.model.solve(model_poses, self._track.theta, self._track.mu)
+        except EquilibriumNotFound:
+            self._track = None
+            return False
+        if self._diag["route_replans"] >= self.max_replans:
+            return False
+        far = float(np.linalg.norm(measured - self._track.points, axis=1).mean())
+        self._since_settle += 1
+        if far <= self.replan:
+            self._on_branch = True
+            return False
+        if self._since_settle < SETTLE_EVERY:
+            return False
+        self._since_settle = 0
+        try:
+            settled = self._model_start(measured, poses)
+        except EquilibriumNotFound:
+            return False
+        previous, self._settled = self._settled, None
+        self._on_branch = self.checks.same_branch(settled, self._track)
+        if self._on_branch:
+            return False
+        self._settled = settled
+        # Twice in a row on the same other branch: not a cable caught in the middle of a snap.
+        return previous is not None and self.checks.same_branch(previous, settled)
+
+    def _replan_from(self, measured: np.ndarray, poses: np.ndarray) -> bool:
+        """Search again from the measured shape and the current poses; True if a new path was
+        found (then followed to its end)."""
+        self._diag["route_replans"] += 1
+        t0 = time.perf_counter()
+        start = self._settled if self._settled is not None else self._model_start(measured, poses)
+        self._settled = None
+        plan, method = self.search.search(start, self._goal_eq)
+        self._diag["route_plan_time_s"] += time.perf_counter() - t0
+        self._track = start
+        if plan is None:
+            self._diag["route_failures"].append(f"replan: {method}")
+            return False
+        self._diag["route_replan_methods"].append(method)
+        self._internal = self._stages_from(plan, self._desired, self._lam)
+        self._cursor = 0
+        self._closed_stage = None
+        self._replanned = True
+        return True

@@ -1,0 +1,336 @@
+"""The route planner itself: its options, its run state, the model frame and the plan handed to
+the runner (see :mod:`mjcable.planners.route`)."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
+from mjcable.core import workspace
+from mjcable.core.geometry import segment_angles
+from mjcable.core.path import generate_path
+from mjcable.errors import ConfigError
+from mjcable.planners import PlannerContext
+from mjcable.planners.equilibrium import EquilibriumPlanner
+from mjcable.planners.route.checks import EdgeChecker, Plan
+from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage
+from mjcable.planners.route.goal import goal_equilibrium
+from mjcable.planners.route.search import RouteSearch
+
+
+class RoutePlanner(Execution):
+    """Plans through the model's stable equilibria before moving; see :mod:`mjcable.planners.route`.
+
+    Options (keyword arguments; lengths in fractions of l_s unless they say m or mm):
+
+    - `min_mode` (0.02): least softest mode (unit-free, as ``ElasticaModel.softest_mode``)
+      along the path, the margin from folds.
+    - `max_chord` (0.99): largest end distance along the path, fraction of the length L.
+    - `max_stretch` (5e-6): largest pull beyond the length along the path
+      (``ElasticaModel.stretch``), fraction of L: a cable with kinked ends can be taut with its
+      ends well within L (seen: 0.92 L, pulled 4e-5 L, which the extensible mass-spring cable
+      follows 3-4 mm off the model).
+    - `min_gap` (:data:`mjcable.core.workspace.MIN_GRIPPER_GAP`, 0.30): least distance between the
+      grippers, m (what the arms' collision avoidance needs). Gripper angles stay within
+      :data:`mjcable.core.workspace.MAX_ABS_PHI` (wrapped).
+    - `substep` (0.1, of l_s) and `substep_rad` (0.05): continuation substeps along an edge.
+    - `snap` (0.1, of l_s): a substep moving some point further is refined; a snap if it still
+      does at 1/64 of the substep.
+    - `branch_mm` (1.0): largest point distance at which two equilibria at the same poses are
+      the same branch.
+    - `step` (0.3): RRT steering step in scaled pose units (1 = 1 rad, or L/2 of translation).
+    - `max_iterations` (300): RRT iterations; `shortcuts` (40): shortcut attempts on a path.
+    - `max_plan_s` (10.0): wall-clock safety cap of one search, s.
+    - `seed` (0): the search's random generator.
+    - `replan_mm` (10.0): mean distance between measured and predicted shapes that triggers a
+      replan; `max_replans` (3).
+    - `approach_s` (1.0): the path's last leg ends in an exponential approach with this time
+      constant, s; `handover_mm` (1.0): the inner `equilibrium` planner takes over once the
+      model's shape at the commanded poses is this close (mean) to the goal, or once the
+      measured error has not improved for 20 control steps.
+    - `final_options` (None): keyword options of the inner `equilibrium` planner.
+    """
+
+    def __init__(
+        self,
+        context: PlannerContext,
+        *,
+        min_mode: float = 0.02,
+        max_chord: float = 0.99,
+        max_stretch: float = 5e-6,
+        min_gap: float = workspace.MIN_GRIPPER_GAP,
+        substep: float = 0.1,
+        substep_rad: float = 0.05,
+        snap: float = 0.1,
+        branch_mm: float = 1.0,
+        step: float = 0.3,
+        max_iterations: int = 300,
+        shortcuts: int = 40,
+        max_plan_s: float = 10.0,
+        seed: int = 0,
+        replan_mm: float = 10.0,
+        max_replans: int = 3,
+        approach_s: float = 1.0,
+        handover_mm: float = 1.0,
+        final_options: Mapping[str, Any] | None = None,
+    ):
+        _check_options(
+            min_mode=min_mode,
+            max_chord=max_chord,
+            max_stretch=max_stretch,
+            min_gap=min_gap,
+            substep=substep,
+            substep_rad=substep_rad,
+            snap=snap,
+            branch_mm=branch_mm,
+            step=step,
+            max_iterations=max_iterations,
+            shortcuts=shortcuts,
+            max_plan_s=max_plan_s,
+            seed=seed,
+            replan_mm=replan_mm,
+            max_replans=max_replans,
+            approach_s=approach_s,
+            handover_mm=handover_mm,
+            final_options=final_options,
+        )
+        self.context = context
+        self.model = ElasticaModel(context.n, context.l_s)
+        self.length = context.l_s * (context.n - 1)
+        self.replan, self.max_replans = replan_mm * 1e-3, int(max_replans)
+        self.handover = handover_mm * 1e-3
+        self.approach = approach_s
+        self.inner = EquilibriumPlanner(context, **dict(final_options or {}))
+        self.checks = EdgeChecker(
+            self.model,
+            length=self.length,
+            min_mode=min_mode,
+            max_chord=max_chord,
+            max_stretch=max_stretch,
+            min_gap=min_gap,
+            substep_m=substep * context.l_s,
+            substep_rad=substep_rad,
+            snap=snap * context.l_s,
+            branch=branch_mm * 1e-3,
+        )
+        self.search = RouteSearch(
+            self.checks,
+            context.dof,
+            length=self.length,
+            min_gap=min_gap,
+            # Scaled pose units for distances and steering: 1 rad weighs like L/2 of translation.
+            scale=np.tile([2.0 / self.length, 2.0 / self.length, 1.0], 2),
+            step=step,
+            max_iterations=int(max_iterations),
+            shortcuts=int(shortcuts),
+            max_plan_s=max_plan_s,
+            seed=int(seed),
+        )
+        self._reset_state()
+
+    # ------------------------------------------------------------------------------------------
+    # Run state
+    def _reset_state(self) -> None:
+        self._measured: np.ndarray | None = None
+        self._poses: np.ndarray | None = None
+        self._offset = np.zeros(2)  # commanded phi - model phi, per end (multiples of 2 pi)
+        self._stages: list[Stage] = []
+        self._internal: list[Stage] = []  # the plan being followed (differs after a replan)
+        self._cursor = 0  # next planned pose of `_internal` to reach
+        self._closed_stage: int | None = None  # stage whose closed loop the inner planner runs
+        self._delegate = False  # fallback: the inner planner follows the runner's profiles
+        self._replanned = False
+        self._track: Equilibrium | None = None  # the model along the commanded poses
+        self._settled: Equilibrium | None = None  # where the measured shape settles, if elsewhere
+        self._since_settle = SETTLE_EVERY
+        self._best_final, self._no_better = math.inf, 0  # the measured error on the last leg
+        self._on_branch = True  # the measured shape is near the model's, or on its branch
+        self._goal_eq: Equilibrium | None = None
+        self._desired: np.ndarray | None = None
+        self._lam = 0.5 * self.context.l_s
+        self._diag: dict[str, Any] = {
+            "route_plan_time_s": 0.0,
+            "route_method": None,
+            "route_waypoints": 0,
+            "route_stages": 0,
+            "route_replans": 0,
+            "route_replan_methods": [],
+            "route_edges_checked": 0,
+            "route_failures": [],
+        }
+        self.checks.edges_checked = 0
+
+    def reset(self, measured: np.ndarray, poses: np.ndarray) -> None:
+        self._reset_state()
+        self._measured = np.asarray(measured, float).copy()
+        self._poses = np.asarray(poses, float).copy()
+        self.inner.reset(self._measured, self._poses)
+
+    def planned(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The plan handed to the runner: (profile (N, 2), planned poses (2, 3)) per stage, the
+        poses in the commanded angle sheet; empty before :meth:`profiles` or after a fallback."""
+        return [(s.profile, s.poses.copy()) for s in self._stages]
+
+    def diagnostics(self) -> dict[str, Any]:
+        self._diag["route_edges_checked"] = self.checks.edges_checked
+        return {**self._diag, **self.inner.diagnostics()}
+
+    # ------------------------------------------------------------------------------------------
+    # Model frame: the model's angles are on the measured shape's 2 pi sheet.
+    def _model_start(self, measured: np.ndarray, poses: np.ndarray) -> Equilibrium:
+        """The model's equilibrium that the measured cable settles to at `poses` (commanded)."""
+        theta = segment_angles(measured)
+        model_poses = self._to_model(poses)
+        # Put the measured angles on the model's sheet (their own unwrapping starts at atan2).
+        theta = theta + 2.0 * np.pi * np.round((model_poses[0, 2] - theta[0]) / (2.0 * np.pi))
+        return self.model.solve(model_poses, theta)
+
+    def _to_model(self, poses: np.ndarray) -> np.ndarray:
+        out = np.array(poses, float)
+        out[:, 2] -= self._offset
+        return out
+
+    def _to_command(self, poses: np.ndarray) -> np.ndarray:
+        out = np.array(poses, float)
+        out[:, 2] += self._offset
+        fixed = ~np.asarray(self.context.dof, bool)
+        out[fixed] = self._poses[fixed]  # exactly, whatever the round-off of the offset
+        return out
+
+    # ------------------------------------------------------------------------------------------
+    def profiles(
+        self, initial: np.ndarray, desired: np.ndarray, l_s: float, lam: float | None
+    ) -> list[np.ndarray]:
+        """Search a path from the measured shape (:meth:`reset`) to the desired one and return
+        the equilibria along it (the last is `desired`); see :mod:`mjcable.planners.route`."""
+        if self._measured is None:
+            raise RuntimeError("RoutePlanner.profiles() needs reset() first")
+        lam = 0.5 * l_s if lam is None else float(lam)
+        self._lam = lam
+        desired = np.asarray(desired, float)
+        self._desired = desired
+        t0 = time.perf_counter()
+        theta_m = segment_angles(self._measured)
+        for end, k in ((0, 0), (1, -1)):
+            self._offset[end] = self._poses[end, 2] - (
+                theta_m[k] + _wrap(self._poses[end, 2] - theta_m[k])
+            )
+        try:
+            start = self._model_start(self._measured, self._poses)
+            goal = goal_equilibrium(self.model, start, desired, self.context.dof, self.length)
+        except EquilibriumNotFound as exc:
+            return self._fall_back(initial, desired, l_s, lam, f"no model equilibrium: {exc}", t0)
+        self._goal_eq = goal
+        plan, method = self.search.search(start, goal)
+        if plan is None:
+            return self._fall_back(initial, desired, l_s, lam, method, t0)
+        self._stages = self._stages_from(plan, desired, lam)
+        self._internal = list(self._stages)
+        self._diag.update(
+            route_method=method,
+            route_waypoints=len(plan.nodes) - 2,
+            route_stages=len(self._stages),
+            route_plan_time_s=time.perf_counter() - t0,
+        )
+        return [s.profile for s in self._stages]
+
+    def _fall_back(self, initial, desired, l_s, lam, reason: str, t0: float) -> list[np.ndarray]:
+        self._delegate = True
+        self._diag["route_failures"].append(reason)
+        self._diag.update(route_method="fallback", route_plan_time_s=time.perf_counter() - t0)
+        profiles = generate_path(initial, desired, l_s, lam)
+        self._diag["route_stages"] = len(profiles)
+        return profiles
+
+    # ------------------------------------------------------------------------------------------
+    # Profiles
+    def _stages_from(self, plan: Plan, desired: np.ndarray, lam: float) -> list[Stage]:
+        """One stage wherever some point has moved `lam` since the last one, and at every
+        corner; the last stage is the desired shape at the goal poses."""
+        stages: list[Stage] = []
+        last = plan.nodes[0].points
+        for dense in plan.dense:
+            for k, eq in enumerate(dense):
+                corner = k == len(dense) - 1
+                if corner or float(np.abs(eq.points - last).max()) >= lam:
+                    stages.append(Stage(eq.points.copy(), self._to_command(eq.poses)))
+                    last = eq.points
+        goal_poses = self._to_command(plan.nodes[-1].poses)
+        if stages:
+            stages.pop()  # the goal: the desired shape itself takes its place
+        stages.append(Stage(desired, goal_poses))
+        return stages
+
+
+def _check_options(
+    *,
+    min_mode: Any,
+    max_chord: Any,
+    max_stretch: Any,
+    min_gap: Any,
+    substep: Any,
+    substep_rad: Any,
+    snap: Any,
+    branch_mm: Any,
+    step: Any,
+    max_iterations: Any,
+    shortcuts: Any,
+    max_plan_s: Any,
+    seed: Any,
+    replan_mm: Any,
+    max_replans: Any,
+    approach_s: Any,
+    handover_mm: Any,
+    final_options: Any,
+) -> None:
+    """ConfigError for the first option out of its range."""
+    _check("min_mode", min_mode, lower=0.0, strict=False)
+    _check("max_chord", max_chord, lower=0.0, upper=1.0)
+    _check("max_stretch", max_stretch, lower=0.0, strict=False)
+    _check("min_gap", min_gap, lower=0.0, strict=False)
+    for name, value in (
+        ("substep", substep),
+        ("substep_rad", substep_rad),
+        ("snap", snap),
+        ("branch_mm", branch_mm),
+        ("step", step),
+        ("max_plan_s", max_plan_s),
+        ("replan_mm", replan_mm),
+        ("approach_s", approach_s),
+        ("handover_mm", handover_mm),
+    ):
+        _check(name, value, lower=0.0)
+    for name, value in (
+        ("max_iterations", max_iterations),
+        ("shortcuts", shortcuts),
+        ("seed", seed),
+        ("max_replans", max_replans),
+    ):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise ConfigError(f"planner option {name}: expected a whole number >= 0, got {value!r}")
+    if final_options is not None and not isinstance(final_options, Mapping):
+        raise ConfigError(
+            f"planner option final_options: expected a table of options, got {final_options!r}"
+        )
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def _check(
+    name: str, value: Any, *, lower: float, upper: float | None = None, strict: bool = True
+) -> None:
+    ok = isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
+    ok = ok and math.isfinite(value) and (value > lower if strict else value >= lower)
+    ok = ok and (upper is None or value <= upper)
+    if not ok:
+        where = f"{'>' if strict else '>='} {lower:g}" + (
+            f" and <= {upper:g}" if upper is not None else ""
+        )
+        raise ConfigError(f"planner option {name}: expected a number {where}, got {value!r}")
