@@ -8,9 +8,10 @@ from conftest import TASKS
 from scipy.optimize import lsq_linear
 
 from mjcable import plants
+from mjcable.cables.statics import plant_statics
 from mjcable.core.geometry import poses_from_shape
 from mjcable.core.task import PlantMismatch, load_task
-from mjcable.experiments.oracle import best_error, plant_statics
+from mjcable.experiments.oracle import best_error
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.planners.boxls import box_lsq
 from mjcable.runner import RunConfig, run_task

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from conftest import TASKS
 
+from mjcable.cables.statics import chain_statics
 from mjcable.core.geometry import poses_from_shape, resample_by_arclength
 from mjcable.core.task import PlantMismatch, load_task
-from mjcable.experiments.oracle import arclength_weights, best_error, chain_statics
+from mjcable.experiments.oracle import arclength_weights, best_error
 
 
 def test_arclength_weights_resample_an_equal_segment_polyline():

@@ -12,6 +12,7 @@ from conftest import TASKS, straight, task_dict
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from mjcable.cables.statics import chain_statics
 from mjcable.core.task import (
     START_TANGENT_ATOL,
     Cable,
@@ -24,7 +25,7 @@ from mjcable.core.task import (
     task_to_toml,
 )
 from mjcable.errors import TaskError
-from mjcable.experiments.oracle import arclength_weights, chain_statics
+from mjcable.experiments.oracle import arclength_weights
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -29,298 +29,49 @@ Frames. The *gripper frame* of an end has its origin at the cable end, x along t
 (the gripper frame expressed in that body). Each capsule body's frame has its origin at its
 first node and x along the capsule, so body k+1 sits at (l_k, 0, 0) in body k.
 
-Bending stiffness. The joints sit at the nodes between capsules, a distance ``l_j`` apart
-(:attr:`ChainParams.joint_spacing`); each joint stands for the bending of the length ``l_j``
-around it. With EI = E * pi * d^4 / 64 (Young's modulus E, diameter d) the joint spring is::
-
-    bending_law = "continuum":  k_j = E * pi * d^4 / 64 / l_j        (N m / rad)
-    bending_law = "paper":      k_j = 3 * E * pi * d^4 / 64 / l_j    (like eq. 35)
-
-The paper's torsion spring is k_b = 3 * Y * pi * d^4 / 64 / l_s (eq. 35, Y = E, l_s = L/(N-1)
-the spacing of its N points); "paper" uses the same factor 3 with the chain's joint spacing in
-place of l_s. "continuum" is the discretisation of a continuum rod (moment = EI * curvature,
-curvature = joint angle / l_j), so a chain with it converges to the elastica as M grows.
-Each joint's k_j is multiplied by ``joint_factors[j]`` (per-joint mismatch). MuJoCo's ball
-joint spring is isotropic: the same k_j resists in-plane bending, out-of-plane bending and
-twist (a real rod has twist stiffness GJ = EI / (1 + nu), about 0.77 EI; irrelevant in-plane).
-
 Rest shape. ``rest_angles`` (rad, one per joint, about +z) are built into the body frames: body
 k is rotated by its rest angle in body k-1, so the ball joints' spring reference
 (``qpos_spring`` = identity quaternion) *is* the rest shape. The initial shape is then a joint
 configuration: :func:`set_shape` writes it into ``data.qpos`` (joints found by name).
 
-End treatment (where the gripper's clamp sits):
-
-* ``"paper"``: M equal capsules l = L/M; the first and last are rigid in the grippers, like the
-  paper's eqs. 6-7. Joints at s = l, 2l, .. L-l: the clamp effectively shortens the free length by
-  one joint cell, a first-order (O(l)) error in the shape.
-* ``"corrected"``: the first and last capsules are half length, l/2 with l = L/(M-1); joints at
-  s = l/2, 3l/2, .. L-l/2, so the joint cells tile [0, L] exactly (midpoint rule) and the clamped
-  shape converges at second order.
-* ``"grasp"``: each gripper holds ``grasp_length`` of cable rigidly (the planner's eqs. 6-7
-  hold c1 and c2, i.e. l_s: the MuJoCo plants set grasp_length = l_s), and the free length
-  L - 2 grasp is split into M - 2 equal capsules. The joints at the grippers' edges see only
-  half a cell of free cable and get 2 EI / l_j, as in "corrected"; so the free part converges
-  at second order to a continuum rod clamped at c2 and c_{N-1}, which is what eqs. 6-7 describe.
-
-Damping, armature, timestep. Joint damping defaults to Kelvin-Voigt b_j = k_j * tau with
-tau = sqrt(2) / omega_1 (omega_1: first clamped-clamped bending mode), the fastest uniform
-relaxation joint damping can give (every mode decays at >= omega_1 / sqrt(2), ~8/s for the
-paper's cable: quasi-static within ~0.5 s). Joint armature defaults to the value that adds 5 %
-to that mode's inertia; it dominates the capsules' own rotational inertia (which shrinks as
-l_j^3), so the chain's stiffest mode stays near 2 omega_1 / sqrt(0.05) ~ 100 rad/s whatever M,
-which keeps explicit joint springs stable at millisecond steps and makes the weld stiff. Use the
-``implicitfast`` integrator (damping implicit); 2 ms steps are stable for 10-40 segments.
-Dense Jacobians (``opt.jacobian = mjJAC_DENSE``) are faster than sparse for these chains.
-Cost: a serial chain's mass matrix is dense, so a step costs O(M^3): about 0.03 / 0.06 / 0.25 ms
-per 2 ms step for 10 / 20 / 40 segments on one core.
+Parameters (bending stiffness, end treatments, damping and armature):
+:mod:`mjcable.cables.chain_params`; laying the chain along a polyline:
+:mod:`mjcable.cables.chain_layout`. Both are re-exported here.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from mjcable.core.geometry import resample_by_arclength, wrap_angle
+from mjcable.cables.chain_layout import IMPERFECTION, imperfection, joint_angles, layout_angles
+from mjcable.cables.chain_params import BENDING_LAWS, END_TREATMENTS, ChainParams
+from mjcable.core.geometry import resample_by_arclength
 
-BENDING_LAWS = ("continuum", "paper")
-END_TREATMENTS = ("paper", "corrected", "grasp")
-
-#: Frequency of the first clamped-clamped bending mode: omega_1 = BETA1**2 sqrt(EI/(rho L^4)).
-_BETA1 = 4.730040744862704
-
-
-@dataclass(frozen=True)
-class ChainParams:
-    """Everything :func:`add_chain` needs. Build it from a task with :meth:`from_task` (applies
-    the task's ``[plant]`` table) or from a :class:`~mjcable.core.task.Cable` with
-    :meth:`from_cable`.
-    """
-
-    length: float  # L, m
-    diameter: float  # d, m
-    youngs_modulus: float  # E, Pa
-    linear_density: float  # rho, kg/m
-    segments: int = 20  # M capsules, M - 1 ball joints
-    bending_law: str = "continuum"  # "continuum": k = EI/l_j ; "paper": k = 3 EI/l_j
-    end_treatment: str = "paper"  # "paper" | "corrected" | "grasp", see the module docstring
-    #: With end_treatment "grasp": the length of cable each gripper holds rigidly, m (the
-    #: planner's eqs. 6-7 hold l_s = L/(N-1): c1 and c2 both in the gripper). None: L/9.
-    grasp_length: float | None = None
-    #: Joint damping b (N m s / rad), the same for every joint. None: Kelvin-Voigt damping
-    #: b_j = k_j * tau with the retardation time tau = sqrt(2) / omega_1, omega_1 the first
-    #: clamped-clamped bending mode (:attr:`first_mode_frequency`); that damps the first mode at
-    #: zeta = 1/sqrt(2) and every other mode faster or at the same rate: the fastest relaxation
-    #: to equilibrium that joint damping can give (quasi-static cable).
-    damping: float | None = None
-    #: Joint armature a (kg m^2, each of the ball's 3 dofs). None: the armature that adds
-    #: ARMATURE_FRACTION (5 %) to the first bending mode's modal inertia,
-    #: a = ARMATURE_FRACTION * rho * L^4 / (beta_1^4 * l_j). It dominates the capsules' own
-    #: rotational inertia (which shrinks as l_j^3), capping the chain's highest joint frequency
-    #: at about 2 omega_1 / sqrt(ARMATURE_FRACTION) whatever M, so explicit joint springs are
-    #: stable at millisecond timesteps, and it makes the weld at end 2 stiff (see the module doc).
-    armature: float | None = None
-    #: Per-joint stiffness multipliers (M - 1 of them); None means all 1.
-    joint_factors: tuple[float, ...] | None = None
-    #: Rest angle of each joint about +z, rad (a float applies to all M - 1 joints).
-    rest_angles: float | tuple[float, ...] = 0.0
-    #: Gravity compensation of the chain's bodies (1: floats, 0: feels gravity).
-    gravcomp: float = 1.0
-    #: Collision bits of the capsules (0/0: no contacts at all). Capsules never touch each other
-    #: when conaffinity is 0.
-    contype: int = 0
-    conaffinity: int = 0
-    friction: float = 0.3  # sliding friction of the capsules (used only with contacts)
-    #: Weld time constant (s) and solimp; MuJoCo raises the time constant to 2 * timestep.
-    weld_timeconst: float = 1e-4
-    weld_solimp: tuple[float, ...] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-
-    #: See `armature`.
-    ARMATURE_FRACTION = 0.05
-
-    def __post_init__(self) -> None:
-        for name in ("length", "diameter", "youngs_modulus", "linear_density"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"ChainParams.{name}: expected a number > 0, got {value!r}")
-        if not isinstance(self.segments, int) or self.segments < 3:
-            raise ValueError(
-                f"ChainParams.segments: expected an integer >= 3, got {self.segments!r}"
-            )
-        if self.bending_law not in BENDING_LAWS:
-            raise ValueError(
-                f"ChainParams.bending_law: expected one of {', '.join(BENDING_LAWS)}, "
-                f"got {self.bending_law!r}"
-            )
-        if self.end_treatment not in END_TREATMENTS:
-            raise ValueError(
-                f"ChainParams.end_treatment: expected one of {', '.join(END_TREATMENTS)}, "
-                f"got {self.end_treatment!r}"
-            )
-        if self.end_treatment == "grasp":
-            g = self.grasp
-            if not (0 < g < 0.5 * self.length) or self.segments < 4:
-                raise ValueError(
-                    "ChainParams.grasp_length: expected 0 < grasp_length < L/2 and segments >= 4,"
-                    f" got {g!r} with {self.segments} segments"
-                )
-        for name in ("damping", "armature"):
-            value = getattr(self, name)
-            if value is not None and not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"ChainParams.{name}: expected a number >= 0, got {value!r}")
-        n = self.joints
-        if self.joint_factors is not None:
-            f = np.asarray(self.joint_factors, dtype=float)
-            if f.shape != (n,) or not np.all(np.isfinite(f)) or np.any(f <= 0):
-                raise ValueError(
-                    f"ChainParams.joint_factors: expected {n} numbers > 0 (one per joint)"
-                )
-        a = np.asarray(self.rest_angles, dtype=float)
-        if a.ndim not in (0, 1) or (a.ndim == 1 and a.shape != (n,)) or not np.all(np.isfinite(a)):
-            raise ValueError(f"ChainParams.rest_angles: expected a number or {n} numbers")
-
-    # -- constructors --------------------------------------------------------------------------
-
-    @classmethod
-    def from_cable(cls, cable: Any, **overrides: Any) -> ChainParams:
-        """Physical parameters from a :class:`~mjcable.core.task.Cable`, the rest from
-        `overrides`."""
-        base = dict(
-            length=cable.length,
-            diameter=cable.diameter,
-            youngs_modulus=cable.youngs_modulus,
-            linear_density=cable.linear_density,
-        )
-        base.update(overrides)
-        return cls(**base)
-
-    @classmethod
-    def from_task(cls, task: Any, **overrides: Any) -> ChainParams:
-        """:meth:`from_cable` plus the task's ``[plant]`` mismatch mapped onto the chain's joints.
-
-        * ``joint_factors`` = ``task.plant.joint_factors(M - 1)`` (bending_scale times a
-          per-joint scatter drawn from the task's seed, one draw per chain joint);
-        * ``natural_curvature`` is the rest angle per joint of the task's N-point model, i.e. a
-          rest curvature kappa0 = natural_curvature / l_s; each chain joint gets
-          kappa0 * l_j, the same curvature.
-        """
-        params = cls.from_cable(task.cable, **overrides)
-        plant = task.plant
-        changes: dict[str, Any] = {}
-        if "joint_factors" not in overrides and not (
-            plant.bending_scale == 1.0 and plant.stiffness_scatter == 0.0
-        ):
-            changes["joint_factors"] = tuple(float(x) for x in plant.joint_factors(params.joints))
-        if "rest_angles" not in overrides and plant.natural_curvature != 0.0:
-            kappa0 = plant.natural_curvature / task.cable.segment_length
-            changes["rest_angles"] = kappa0 * params.joint_spacing
-        return replace(params, **changes) if changes else params
-
-    # -- derived quantities --------------------------------------------------------------------
-
-    @property
-    def joints(self) -> int:
-        """Number of ball joints, M - 1."""
-        return self.segments - 1
-
-    @property
-    def grasp(self) -> float:
-        """Rigidly held length at each end with end_treatment "grasp", m."""
-        return self.length / 9.0 if self.grasp_length is None else float(self.grasp_length)
-
-    @property
-    def joint_spacing(self) -> float:
-        """l_j, distance between adjacent joints: L/M ("paper"), L/(M-1) ("corrected") or
-        (L - 2 grasp)/(M - 2) ("grasp")."""
-        if self.end_treatment == "paper":
-            return self.length / self.segments
-        if self.end_treatment == "grasp":
-            return (self.length - 2.0 * self.grasp) / (self.segments - 2)
-        return self.length / (self.segments - 1)
-
-    @property
-    def segment_lengths(self) -> np.ndarray:
-        """(M,) capsule lengths, summing to L."""
-        m, l_j = self.segments, self.joint_spacing
-        lengths = np.full(m, l_j)
-        if self.end_treatment == "corrected":
-            lengths[0] = lengths[-1] = 0.5 * l_j
-        elif self.end_treatment == "grasp":
-            lengths[0] = lengths[-1] = self.grasp
-        return lengths
-
-    @property
-    def bending_rigidity(self) -> float:
-        """EI = E * pi * d^4 / 64, N m^2."""
-        return self.youngs_modulus * math.pi * self.diameter**4 / 64.0
-
-    @property
-    def joint_stiffness(self) -> np.ndarray:
-        """(M-1,) k_j in N m / rad: EI / l_j ("continuum") or 3 EI / l_j ("paper"), times the
-        joint factors."""
-        law = 1.0 if self.bending_law == "continuum" else 3.0
-        k = np.full(self.joints, law * self.bending_rigidity / self.joint_spacing)
-        if self.end_treatment == "grasp":
-            # The joints at the grippers' edges bend only the half cell on the free side.
-            k[0] *= 2.0
-            k[-1] *= 2.0
-        if self.joint_factors is not None:
-            k = k * np.asarray(self.joint_factors, dtype=float)
-        return k
-
-    @property
-    def rest_angle_array(self) -> np.ndarray:
-        """(M-1,) rest angles in rad."""
-        return np.broadcast_to(np.asarray(self.rest_angles, dtype=float), (self.joints,)).copy()
-
-    @property
-    def first_mode_frequency(self) -> float:
-        """omega_1 (rad/s) of the clamped-clamped continuum rod of length L, density rho and the
-        law's nominal stiffness (EI for "continuum", 3 EI for "paper"; joint factors ignored):
-        omega_1 = beta_1^2 sqrt(EI / (rho L^4)), beta_1 = 4.7300."""
-        law = 1.0 if self.bending_law == "continuum" else 3.0
-        ei, rho, length = law * self.bending_rigidity, self.linear_density, self.length
-        return _BETA1**2 * math.sqrt(ei / (rho * length**4))
-
-    @property
-    def retardation_time(self) -> float:
-        """tau = sqrt(2) / omega_1, s (the default damping is b_j = k_j * tau)."""
-        return math.sqrt(2.0) / self.first_mode_frequency
-
-    @property
-    def joint_damping(self) -> np.ndarray:
-        """(M-1,) b_j in N m s / rad (`damping` for all joints, or k_j * tau)."""
-        if self.damping is not None:
-            return np.full(self.joints, float(self.damping))
-        return self.joint_stiffness * self.retardation_time
-
-    @property
-    def joint_armature(self) -> float:
-        """a in kg m^2 (`armature`, or ARMATURE_FRACTION rho L^4 / (beta_1^4 l_j))."""
-        if self.armature is not None:
-            return float(self.armature)
-        rho, length = self.linear_density, self.length
-        return self.ARMATURE_FRACTION * rho * length**4 / (_BETA1**4 * self.joint_spacing)
-
-    def describe(self) -> dict[str, Any]:
-        """Plain-data summary (for result.json / diagnostics)."""
-        k = self.joint_stiffness
-        return {
-            "segments": self.segments,
-            "bending_law": self.bending_law,
-            "end_treatment": self.end_treatment,
-            "joint_spacing_m": self.joint_spacing,
-            "joint_stiffness_Nm_per_rad": float(np.mean(k)),
-            "joint_stiffness_min_max": [float(k.min()), float(k.max())],
-            "joint_damping_Nms_per_rad": float(np.mean(self.joint_damping)),
-            "joint_armature_kgm2": self.joint_armature,
-            "rest_angle_rad": float(np.mean(self.rest_angle_array)),
-            "gravcomp": self.gravcomp,
-        }
+__all__ = [
+    "BENDING_LAWS",
+    "END_TREATMENTS",
+    "IMPERFECTION",
+    "ChainHandles",
+    "ChainParams",
+    "add_chain",
+    "chain_points",
+    "end_gap",
+    "find_body",
+    "imperfection",
+    "joint_angles",
+    "layout_angles",
+    "make_planar",
+    "measure",
+    "node_site_ids",
+    "plane_deviation",
+    "pose_inverse",
+    "set_shape",
+]
 
 
 @dataclass(frozen=True)
@@ -394,7 +145,37 @@ def add_chain(
     The holder's velocity must be part of the dynamics (a body moved through joints, e.g. an arm,
     or driven by qpos *and* qvel); with a mocap holder the weld lags ~2 timesteps x speed.
     """
-    p = params
+    bodies, joints, sites = _add_capsules(parent, params, prefix, rgba, root_pose)
+    hold_site = weld = None
+    if holder is not None:
+        hold_site, weld = _add_weld(spec, params, bodies[-1], holder, prefix, tip_pose)
+    initial = (
+        ()
+        if points is None
+        else tuple(float(a) for a in joint_angles(layout_angles(params, points, end_angles)))
+    )
+    return ChainHandles(
+        prefix=prefix,
+        params=params,
+        bodies=tuple(bodies),
+        joints=tuple(joints),
+        node_sites=tuple(sites),
+        hold_site=hold_site,
+        weld=weld,
+        initial_angles=initial,
+    )
+
+
+def _add_capsules(
+    parent: Any,
+    p: ChainParams,
+    prefix: str,
+    rgba: tuple[float, float, float, float],
+    root_pose: tuple[np.ndarray, np.ndarray] | None,
+) -> tuple[list[str], list[str], list[str]]:
+    """The M capsule bodies under `parent`, each hanging from the previous one by its ball joint,
+    with a node site at each capsule's start and the tip site at the last one's end. Returns the
+    names of the bodies, joints and node sites."""
     lengths = p.segment_lengths
     radius = 0.5 * p.diameter
     rest = p.rest_angle_array
@@ -439,50 +220,45 @@ def add_chain(
     tip = f"{prefix}_n{p.segments}"
     body.add_site(name=tip, pos=[float(lengths[-1]), 0.0, 0.0], size=[0.6 * radius, 0, 0], group=4)
     sites.append(tip)
+    return bodies, joints, sites
 
-    hold_site = weld = None
-    if holder is not None:
-        hold_body = find_body(spec, holder)
-        if hold_body is None:
-            raise ValueError(f"add_chain: no body named {holder!r} to hold end 2")
-        tpos, tquat = (np.zeros(3), np.array([1.0, 0, 0, 0])) if tip_pose is None else tip_pose
-        hold_site = f"{prefix}_hold"
-        hold_body.add_site(
-            name=hold_site, pos=list(tpos), quat=list(tquat), size=[radius, 0, 0], group=4
-        )
-        # relpose = holder frame seen from the last capsule's frame:
-        # capsule -> tip node (l_last, 0, 0) -> inverse(tip frame in holder).
-        ipos, iquat = pose_inverse(np.asarray(tpos, float), np.asarray(tquat, float))
-        rel_pos = ipos + np.array([lengths[-1], 0.0, 0.0])
-        weld = f"{prefix}_weld"
-        eq = spec.add_equality(name=weld)
-        eq.type = mujoco.mjtEq.mjEQ_WELD
-        eq.objtype = mujoco.mjtObj.mjOBJ_BODY
-        eq.name1 = bodies[-1]
-        eq.name2 = holder
-        data = np.zeros(len(eq.data))
-        data[3:6] = rel_pos
-        data[6:10] = iquat
-        data[10] = 1.0  # torquescale
-        eq.data = data
-        eq.solref = [p.weld_timeconst, 1.0]
-        eq.solimp = list(p.weld_solimp)
 
-    initial = (
-        ()
-        if points is None
-        else tuple(float(a) for a in joint_angles(layout_angles(p, points, end_angles)))
+def _add_weld(
+    spec: mujoco.MjSpec,
+    p: ChainParams,
+    last_body: str,
+    holder: str,
+    prefix: str,
+    tip_pose: tuple[np.ndarray, np.ndarray] | None,
+) -> tuple[str, str]:
+    """The hold site on `holder` where the tip belongs, and the weld of the last capsule to it.
+    Returns their names."""
+    hold_body = find_body(spec, holder)
+    if hold_body is None:
+        raise ValueError(f"add_chain: no body named {holder!r} to hold end 2")
+    tpos, tquat = (np.zeros(3), np.array([1.0, 0, 0, 0])) if tip_pose is None else tip_pose
+    hold_site = f"{prefix}_hold"
+    hold_body.add_site(
+        name=hold_site, pos=list(tpos), quat=list(tquat), size=[0.5 * p.diameter, 0, 0], group=4
     )
-    return ChainHandles(
-        prefix=prefix,
-        params=p,
-        bodies=tuple(bodies),
-        joints=tuple(joints),
-        node_sites=tuple(sites),
-        hold_site=hold_site,
-        weld=weld,
-        initial_angles=initial,
-    )
+    # relpose = holder frame seen from the last capsule's frame:
+    # capsule -> tip node (l_last, 0, 0) -> inverse(tip frame in holder).
+    ipos, iquat = pose_inverse(np.asarray(tpos, float), np.asarray(tquat, float))
+    rel_pos = ipos + np.array([p.segment_lengths[-1], 0.0, 0.0])
+    weld = f"{prefix}_weld"
+    eq = spec.add_equality(name=weld)
+    eq.type = mujoco.mjtEq.mjEQ_WELD
+    eq.objtype = mujoco.mjtObj.mjOBJ_BODY
+    eq.name1 = last_body
+    eq.name2 = holder
+    data = np.zeros(len(eq.data))
+    data[3:6] = rel_pos
+    data[6:10] = iquat
+    data[10] = 1.0  # torquescale
+    eq.data = data
+    eq.solref = [p.weld_timeconst, 1.0]
+    eq.solimp = list(p.weld_solimp)
+    return hold_site, weld
 
 
 def make_planar(
@@ -541,71 +317,6 @@ def _set_inertia(body: Any, mass: float, length: float, radius: float) -> None:
     body.iquat = [1.0, 0.0, 0.0, 0.0]  # MuJoCo 3.2 leaves it unset
     if hasattr(body, "explicitinertial"):
         body.explicitinertial = True
-
-
-# ---------------------------------------------------------------------------------------------
-# Layout: a planar polyline -> capsule directions
-
-
-def layout_angles(
-    params: ChainParams,
-    points: np.ndarray,
-    end_angles: tuple[float, float] | None = None,
-    *,
-    tol: float = 1e-12,
-) -> np.ndarray:
-    """(M,) directions of the capsules that lay the chain along `points` (K >= 2, any planar
-    frame, absolute angles in that frame).
-
-    The end capsules point along `end_angles` (default: the polyline's first and last chords,
-    i.e. the grippers' phi of :func:`~mjcable.core.geometry.poses_from_shape`); the interior ones
-    start from the polyline resampled at the chain's node arc lengths and are corrected, by the
-    smallest change (Gauss-Newton, minimum norm), so that the chain's tip lands exactly on the
-    polyline's last point. Raises ValueError if the ends are farther apart than the chain spans.
-    """
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2 or not np.all(np.isfinite(pts)):
-        raise ValueError("layout_angles: expected a (K >= 2, 2) array of finite points")
-    lengths = params.segment_lengths
-    if end_angles is None:
-        d1, d2 = pts[1] - pts[0], pts[-1] - pts[-2]
-        end_angles = (math.atan2(d1[1], d1[0]), math.atan2(d2[1], d2[0]))
-    chord = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    total = chord.sum()
-    s_nodes = np.concatenate([[0.0], np.cumsum(lengths)]) * (total / params.length)
-    s_pts = np.concatenate([[0.0], np.cumsum(chord)])
-    ref = np.stack([np.interp(s_nodes, s_pts, pts[:, i]) for i in range(2)], axis=1)
-    d = np.diff(ref, axis=0)
-    theta = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
-    theta[0] = end_angles[0] + 2 * np.pi * np.round((theta[0] - end_angles[0]) / (2 * np.pi))
-    theta = theta[0] + np.concatenate([[0.0], np.cumsum(wrap_angle(np.diff(theta)))])
-    theta[-1] = theta[-2] + wrap_angle(end_angles[1] - theta[-2])
-    target = pts[-1] - pts[0]
-    ref_inner = theta[1:-1].copy()
-    for _ in range(50):
-        tip = (lengths[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)).sum(axis=0)
-        r = target - tip
-        if np.linalg.norm(r) <= tol * params.length:
-            break
-        inner = theta[1:-1]
-        jac = np.stack([-lengths[1:-1] * np.sin(inner), lengths[1:-1] * np.cos(inner)])  # (2, M-2)
-        jjt = jac @ jac.T + 1e-12 * params.length**2 * np.eye(2)
-        # Minimum-norm step towards the reference that satisfies the linearised closure.
-        rhs = r + jac @ (inner - ref_inner)
-        theta[1:-1] = ref_inner + jac.T @ np.linalg.solve(jjt, rhs)
-    tip = (lengths[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)).sum(axis=0)
-    gap = float(np.linalg.norm(target - tip))
-    if gap > 1e-6 * params.length:
-        raise ValueError(
-            f"layout_angles: cannot lay a {params.length:.4g} m chain with these end angles "
-            f"between points {np.linalg.norm(target):.4g} m apart (closure gap {gap * 1e3:.3f} mm)"
-        )
-    return theta
-
-
-def joint_angles(theta: np.ndarray) -> np.ndarray:
-    """(M-1,) turning angle at each joint from (M,) capsule directions."""
-    return wrap_angle(np.diff(theta))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -696,23 +407,3 @@ def end_gap(
     r_rel = data.site_xmat[tip].reshape(3, 3).T @ data.site_xmat[hold].reshape(3, 3)
     cos = np.clip(0.5 * (np.trace(r_rel) - 1.0), -1.0, 1.0)
     return dist, float(math.acos(cos))
-
-
-#: Amplitude (rad per joint) of :func:`imperfection`.
-IMPERFECTION = 1e-5
-
-
-def imperfection(params: ChainParams, angles: np.ndarray) -> np.ndarray:
-    """`angles` plus, where the chain is exactly straight (all angles below 1e-9 rad), tiny
-    joint angles in the shape of the first clamped-clamped buckling mode's
-    curvature, cos(2 pi s / L), amplitude :data:`IMPERFECTION` (about a micrometre of shape).
-
-    A perfectly straight simulated cable that is pushed together never buckles: nothing breaks
-    its symmetry, and the compression goes into the end weld instead (seen: 4 mm of weld gap on
-    a straight task). A real cable is never perfectly straight; this stands for that, and makes
-    it buckle the same way every run (toward +y when the cable runs along +x)."""
-    angles = np.asarray(angles, dtype=float)
-    if np.abs(angles).max(initial=0.0) >= 1e-9:
-        return angles
-    s = np.cumsum(params.segment_lengths)[:-1]
-    return angles + IMPERFECTION * np.cos(2.0 * np.pi * s / params.length)

@@ -9,9 +9,10 @@ shape's poses, and for a generated task the end of its generating path); the low
 It ignores velocity bounds and stages: a lower bound on any planner's error on the nominal cable (up
 to local minima, hence the starts).
 
-The model may be finer than the task (the MuJoCo chain's statics, :func:`chain_statics`): its
-points are then observed as the plant measures them, N points evenly spaced by arc length, a
-fixed linear map of the model's points because its segments all have the same length.
+The model may be finer than the task (the MuJoCo chain's statics,
+:func:`~mjcable.cables.statics.chain_statics`): its points are then observed as the plant measures
+them, N points evenly spaced by arc length, a fixed linear map of the model's points because its
+segments all have the same length.
 """
 
 from __future__ import annotations
@@ -21,6 +22,9 @@ from dataclasses import replace
 import numpy as np
 
 from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
+
+# The plants' statics live with the cable models; named here too for the oracle's callers.
+from mjcable.cables.statics import chain_statics, held_chain_statics, plant_statics  # noqa: F401
 from mjcable.core.geometry import poses_from_shape, resample_by_arclength
 from mjcable.core.metrics import shape_metrics
 from mjcable.core.task import PlantMismatch, Task
@@ -114,18 +118,6 @@ def _descend(seen: _Observed, eq, desired, free, iterations=150):
     return eq
 
 
-def plant_statics(task: Task) -> ElasticaModel:
-    """The quasi-static model of the *simulated* cable, `[plant]` mismatch included: what an
-    oracle that knew the plant's stiffness scatter and rest angles would use."""
-    n = task.cable.points
-    return ElasticaModel(
-        n,
-        task.cable.segment_length,
-        task.plant.joint_factors(n - 2),
-        np.full(n - 2, task.plant.natural_curvature),
-    )
-
-
 def error_bounds(task: Task, statics: ElasticaModel | None) -> dict:
     """The bounds a run's result.json gets: ``best_reachable`` (a task its setup cannot reach:
     the best on the planner's model) and ``oracle_best`` (a plant whose statics, `statics`,
@@ -152,31 +144,6 @@ def oracle_over_seeds(task: Task, mismatch: PlantMismatch, seeds) -> np.ndarray:
         drawn = task.with_plant(replace(mismatch, seed=int(seed)))
         values.append(best_error(drawn, plant_statics(drawn))["e_mean_mm"])
     return np.array(values)
-
-
-def chain_statics(task: Task, segments: int = 20) -> ElasticaModel:
-    """The quasi-static model of the MuJoCo chain with "paper" ends (the plants' default), the
-    task's ``[plant]`` mismatch included: M capsules of L/M, one joint at each inner node, end
-    capsules along the grippers' phi. That is the discrete elastica with M + 1 points and the
-    chain's joint stiffnesses and rest angles (a chain of N - 1 capsules *is* the planner's
-    model)."""
-    from mjcable.cables.mjchain import ChainParams
-
-    params = ChainParams.from_task(task, segments=segments, end_treatment="paper")
-    k = params.joint_stiffness
-    return ElasticaModel(
-        segments + 1, task.cable.length / segments, k / k.mean(), params.rest_angle_array
-    )
-
-
-def held_chain_statics(task: Task, params, *, planar: bool, on_table: bool) -> ElasticaModel | None:
-    """:func:`chain_statics` for a MuJoCo plant's chain (`params`, a
-    :class:`~mjcable.cables.mjchain.ChainParams`), or None where that is not its statics: on a table
-    (friction makes them path-dependent), with ball joints (the cable may leave its plane),
-    with other than "paper" ends, or with fewer than 4 capsules (too few for the model)."""
-    if on_table or not planar or params.end_treatment != "paper" or params.segments < 4:
-        return None
-    return chain_statics(task, params.segments)
 
 
 def _along(model: ElasticaModel, eq, waypoints: np.ndarray, legs: int = 10):

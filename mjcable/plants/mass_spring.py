@@ -117,7 +117,7 @@ class MassSpringPlant(Plant):
     def statics(self):
         """The cable's quasi-static shape model, scatter and rest angles included (the limit of
         stiff stretch springs); None for clamp "corrected", which that model does not have."""
-        from mjcable.experiments.oracle import plant_statics
+        from mjcable.cables.statics import plant_statics
 
         return plant_statics(self.task) if self.model.clamp == "paper" else None
 

@@ -63,6 +63,7 @@ import mujoco
 import numpy as np
 
 from mjcable.cables import mjchain
+from mjcable.cables.statics import held_chain_statics
 from mjcable.core.geometry import wrap_angle
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
@@ -327,10 +328,8 @@ class MujocoCablePlant(Plant):
         self._check()
 
     def statics(self):
-        """The chain's quasi-static model, where it has one (:func:`mjcable.experiments.oracle.
-        held_chain_statics`)."""
-        from mjcable.experiments.oracle import held_chain_statics
-
+        """The chain's quasi-static model, where it has one
+        (:func:`mjcable.cables.statics.held_chain_statics`)."""
         return held_chain_statics(
             self.task, self.params, planar=self.planar, on_table=self.on_table
         )

@@ -88,6 +88,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mjcable.cables.chain_layout import IMPERFECTION, layout_angles
 from mjcable.core.geometry import poses_from_shape, resample_by_arclength, wrap_angle
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure, TaskError
@@ -363,10 +364,8 @@ def rod_vertices(model: mujoco.MjModel, data: mujoco.MjData, handles: RodHandles
 def layout(params: RodParams, points: np.ndarray) -> np.ndarray:
     """(n + 1, 2) vertex positions with every edge exactly h long, laying the rod along the
     polyline `points` (K, 2) from its first point to its last, the end edges along the
-    polyline's end chords (:func:`mjcable.cables.mjchain.layout_angles`). Raises ValueError if the
-    ends are farther apart than the rod spans."""
-    from mjcable.cables.mjchain import layout_angles
-
+    polyline's end chords (:func:`mjcable.cables.chain_layout.layout_angles`). Raises ValueError
+    if the ends are farther apart than the rod spans."""
     like = SimpleNamespace(
         length=params.length, segment_lengths=np.full(params.elements, params.spacing)
     )
@@ -378,12 +377,10 @@ def layout(params: RodParams, points: np.ndarray) -> np.ndarray:
 def imperfection(points: np.ndarray) -> np.ndarray:
     """`points` (n + 1, 2), or, where they lie exactly on a line (every turning angle below
     1e-9 rad), the same with turning angles 1e-5 cos(2 pi s / L) added: the first
-    clamped-clamped buckling mode, as :func:`mjcable.cables.mjchain.imperfection` gives the chain
-    (about 2 micrometres of shape). A perfectly straight rod pushed together never buckles: its
-    edges give instead (measured on bmdeform-tc1, ends 1 cm closer: strain 2.1 %, no buckle;
-    with this, it bows 45 mm to its left at strain < 0.1 %), the same way every run."""
-    from mjcable.cables.mjchain import IMPERFECTION
-
+    clamped-clamped buckling mode, as :func:`mjcable.cables.chain_layout.imperfection` gives the
+    chain (about 2 micrometres of shape). A perfectly straight rod pushed together never
+    buckles: its edges give instead (measured on bmdeform-tc1, ends 1 cm closer: strain 2.1 %,
+    no buckle; with this, it bows 45 mm to its left at strain < 0.1 %), the same way every run."""
     pts = np.asarray(points, float)
     chords = np.diff(pts, axis=0)
     theta = np.arctan2(chords[:, 1], chords[:, 0])
