@@ -10,6 +10,7 @@ import json
 import math
 import re
 from collections import defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -387,4 +388,78 @@ def results_table(results: list[dict[str, Any]]) -> str:
             f"{'yes' if r.get('success') else 'no'} | {_f(r.get('sim_time_s'), 1)} | "
             f"{_f(r.get('wall_time_s'), 2)} |"
         )
+    return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class BatchInfo:
+    """What a batch report says about the batch besides its results."""
+
+    tasks: Path  # the task folder
+    task_paths: tuple[str, ...]  # its task files, for the mismatch seed table
+    wall_s: float
+    workers: int
+    mismatch: Any = None  # the PlantMismatch of --mismatch, or None
+    compare: bool = False  # a comparison across models: all runs and their disagreement
+
+
+def batch_markdown(
+    title: str,
+    results: list[dict[str, Any]],
+    models: list[str],
+    planners: list[str],
+    info: BatchInfo,
+    figures: list[str],
+) -> str:
+    """report.md of `reproduce` / `compare`: the paper's tables per model, the oracle's best, the
+    mismatch seeds, failures and figures."""
+    lines = [
+        f"# {title}",
+        "",
+        f"{len(results)} runs ({', '.join(models)}; planners {', '.join(planners)}) from "
+        f"`{info.tasks}`, in {info.wall_s:.1f} s wall with {info.workers} worker(s). Errors in mm. "
+        "Success: e_mean <= 1 mm and Euclidean e_max <= 5 mm after the settle phase.",
+        "",
+    ]
+    for model in models:
+        for mismatch in [False, True] if info.mismatch is not None else [False]:
+            lines.append(paper_tables(results, model, mismatch))
+    if info.compare:
+        lines += ["## All runs", "", results_table(results)]
+        disagreement = model_disagreement(results)
+        if disagreement:
+            lines += [
+                "## Where the models disagree",
+                "",
+                "Largest point distance between the final shapes of two models "
+                "(same task, same planner, nominal plant):",
+                "",
+                disagreement,
+            ]
+    oracle = oracle_table(results)
+    if oracle:
+        lines += [
+            "## Planners against the oracle's best",
+            "",
+            "e_mean in mm. The oracle knows the simulated cable's statics (a mismatched "
+            "plant's stiffness scatter; the MuJoCo chain's capsules where the planner assumes "
+            "N points) and optimises the poses on them, pulling the cable at most 1e-5 L "
+            "beyond its length: the best a planner can do on that cable without stretching "
+            "it, up to the local optimisation (a planner's path may end slightly below). The "
+            "planner's own model needs no oracle.",
+            "",
+            oracle,
+        ]
+    if info.mismatch is not None:
+        lines += [
+            "## Mismatched plant: how much the stiffness draw matters",
+            "",
+            "The oracle's best e_mean (mm) on the mass-spring cable with the same mismatch "
+            "and seeds 0-9 (each seed draws another per-joint scatter; a MuJoCo chain draws "
+            "one factor per chain joint from the same seed, so another pattern):",
+            "",
+            seed_table(list(info.task_paths), info.mismatch),
+        ]
+    lines += ["## Failures", "", failures_section(results), "## Figures", ""]
+    lines += [f"![{name}]({name})" for name in figures]
     return "\n".join(lines) + "\n"

@@ -125,6 +125,39 @@ def check_plant_options(name: str, options: dict[str, Any]) -> None:
             raise ConfigError(f"{flag}: expected {declared[key].describe()}, got {value!r}")
 
 
+def plant_options_for(name: str, options: dict[str, Any]) -> dict[str, Any]:
+    """The part of `options` that plant `name` declares (all of them for a plant that declares
+    none): a batch over several plants passes each one the options it takes."""
+    declared = plant_class(name).OPTIONS
+    if declared is None:
+        return dict(options)
+    return {key: value for key, value in options.items() if key in declared}
+
+
+def check_options_for_plants(names: list[str], options: dict[str, Any]) -> None:
+    """Check `options` for a run or batch over plants `names`: each option must be taken by at
+    least one of them (else one ConfigError naming the flag), and each plant's share must be
+    valid (:func:`check_plant_options`)."""
+    if len(names) == 1:
+        check_plant_options(names[0], options)
+        return
+    for key in options:
+        if not any(key in plant_options_for(name, {key: None}) for name in names):
+            flag = _FLAGS.get(key, f"--plant-option {key}")
+            takes = "; ".join(
+                f"{name} takes {', '.join(plant_class(name).OPTIONS or ()) or 'none'}"
+                for name in names
+            )
+            raise ConfigError(f"{flag}: none of these models has the option {key!r} ({takes})")
+    for name in names:
+        check_plant_options(name, plant_options_for(name, options))
+
+
+def plant_renders(name: str) -> bool:
+    """Whether plant `name` draws pictures (it overrides :meth:`Plant.render`), for videos."""
+    return plant_class(name).render is not Plant.render
+
+
 def check_plant_resources(name: str) -> None:
     """What plant `name` needs besides its options (e.g. a robot model on disk), checked before
     anything runs; raises an MjcableError naming the problem (``check_resources`` classmethod)."""
