@@ -256,7 +256,7 @@ def _ik_worst_residual(path: np.ndarray) -> float:
     """Largest IK position residual (m) driving the real arms' IK along straight legs through
     `path` (K, 2, 3) at the planners' speed limits, started as the plant starts it."""
     from mjcable.errors import MenagerieNotFound
-    from mjcable.plants.mujoco_iiwa import DualArmIK, build_ik_model
+    from mjcable.plants.iiwa.ik import DualArmIK, build_ik_model
 
     try:
         ik = DualArmIK(build_ik_model())

@@ -53,11 +53,15 @@ def iiwa(iiwa_xml):
 
 @pytest.fixture(scope="module")
 def ik(iiwa):
-    return iiwa.DualArmIK(iiwa.build_ik_model())
+    from mjcable.plants.iiwa.ik import DualArmIK, build_ik_model
+
+    return DualArmIK(build_ik_model())
 
 
 def _plant(iiwa, task=None, **options):
-    return iiwa.MujocoIiwaPlant(task or iiwa.demo_task(), **options)
+    from mjcable.plants.iiwa.demo import demo_task
+
+    return iiwa.MujocoIiwaPlant(task or demo_task(), **options)
 
 
 def _ramp(plant, target, seconds, step=0.05):
@@ -98,7 +102,9 @@ def test_viewer_demo_scene_holds(iiwa):
     """models/scene.xml with demo.xml (what `mjcable view` opens) compiles with the Menagerie
     path resolved, and its keyframe "hold" holds the default cable: welds satisfied, at rest
     for a second."""
-    m = mujoco.MjModel.from_xml_string(iiwa.scene_xml(demo=True))
+    from mjcable.plants.iiwa.scene import scene_xml
+
+    m = mujoco.MjModel.from_xml_string(scene_xml(demo=True))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("hold").id)
     mujoco.mj_forward(m, d)
@@ -280,8 +286,9 @@ _RENDER = textwrap.dedent(
     import numpy as np
     import mujoco
     from mjcable.plants import mujoco_iiwa
+    from mjcable.plants.iiwa.demo import demo_task
 
-    plant = mujoco_iiwa.MujocoIiwaPlant(mujoco_iiwa.demo_task())
+    plant = mujoco_iiwa.MujocoIiwaPlant(demo_task())
     task = plant.task
     w, h = 320, 240
     try:

@@ -53,9 +53,9 @@ def test_repository_paths_are_links_to_the_package_data():
 
 
 def test_plant_and_task_tools_use_the_package_folders():
-    from mjcable.plants import mujoco_iiwa
+    from mjcable.plants.iiwa import scene
 
-    assert mujoco_iiwa.SCENE_XML == PACKAGE / "data" / "models" / "scene.xml"
+    assert scene.SCENE_XML == PACKAGE / "data" / "models" / "scene.xml"
     parser = cli.build_parser()
     assert parser.parse_args(["make-tasks"]).out == PACKAGE / "data" / "tasks"
     args = parser.parse_args(["reproduce", "--out", "x"])

@@ -34,7 +34,7 @@ AMPLITUDE = np.array([[0.02, 0.015, 0.12], [-0.03, 0.02, -0.15]])
 
 
 def _task():
-    from mjcable.plants.mujoco_iiwa import demo_task
+    from mjcable.plants.iiwa.demo import demo_task
 
     return demo_task()
 

@@ -139,7 +139,7 @@ def view(task: Task | None) -> None:
     import mujoco.viewer
 
     if task is None:
-        from mjcable.plants.mujoco_iiwa import scene_xml
+        from mjcable.plants.iiwa.scene import scene_xml
 
         model = mujoco.MjModel.from_xml_string(scene_xml(demo=True))
         key = model.key("hold").id
