@@ -77,9 +77,37 @@ def collect(
                     records.extend(_guarded(fn, cases, model, n, end))
         timing[f"cases 1-4, {name}"] = time.perf_counter() - t0
 
-    # MuJoCo extras: the plants' default armature (reported), and the first two frequencies
-    # measured from a simulated time history at the checked resolution (judged like case 4).
     t0 = time.perf_counter()
+    records.extend(_mujoco_extras(models["mujoco"], resolutions, quick, say))
+    timing["case 4, MuJoCo extras"] = time.perf_counter() - t0
+
+    say("convergence orders")
+    records.extend(C.convergence_records(records))
+
+    say("bending laws")
+    t0 = time.perf_counter()
+    records.extend(C.bending_law_records({k: models[k] for k in ("mass-spring", "mujoco")}))
+    timing["case 7"] = time.perf_counter() - t0
+
+    tasks = C.shipped_tasks(limit=3 if quick else None)
+    say(f"stretch on {len(tasks)} tasks")
+    t0 = time.perf_counter()
+    records.extend(C.stretch_records(tasks))
+    timing["case 5"] = time.perf_counter() - t0
+
+    say(f"cross-model statics on {len(tasks)} tasks")
+    t0 = time.perf_counter()
+    records.extend(C.cross_model_records(tasks, variants=("paper", "corrected")))
+    timing["case 8"] = time.perf_counter() - t0
+
+    timing["total"] = time.perf_counter() - t_all
+    return records, _meta(quick, resolutions, tasks, timing, records)
+
+
+def _mujoco_extras(mj, resolutions, quick: bool, say) -> list[dict[str, Any]]:
+    """The plants' default armature (reported), and the first two frequencies measured from a
+    simulated time history at the checked resolution (judged like case 4)."""
+    records: list[dict[str, Any]] = []
     plant_like = C.MujocoChainModel(armature=None)
     for end in ("paper", "corrected"):
         for n in resolutions:
@@ -87,7 +115,6 @@ def collect(
                 r["method"] = "eigenproblem, the plants' default joint armature"
                 r["variant"] = "plant armature"
                 records.append(r)
-    mj = models["mujoco"]
     for end in ("paper", "corrected"):
         say(f"mujoco, simulated frequencies, {end} ends")
         w, info = mj.simulated_frequencies(C.CHECK_N, end, "continuum", periods=6 if quick else 10)
@@ -115,29 +142,11 @@ def collect(
                     **info,
                 )
             )
-    timing["case 4, MuJoCo extras"] = time.perf_counter() - t0
+    return records
 
-    say("convergence orders")
-    records.extend(C.convergence_records(records))
 
-    say("bending laws")
-    t0 = time.perf_counter()
-    records.extend(C.bending_law_records({k: models[k] for k in ("mass-spring", "mujoco")}))
-    timing["case 7"] = time.perf_counter() - t0
-
-    tasks = C.shipped_tasks(limit=3 if quick else None)
-    say(f"stretch on {len(tasks)} tasks")
-    t0 = time.perf_counter()
-    records.extend(C.stretch_records(tasks))
-    timing["case 5"] = time.perf_counter() - t0
-
-    say(f"cross-model statics on {len(tasks)} tasks")
-    t0 = time.perf_counter()
-    records.extend(C.cross_model_records(tasks, variants=("paper", "corrected")))
-    timing["case 8"] = time.perf_counter() - t0
-
-    timing["total"] = time.perf_counter() - t_all
-    meta = {
+def _meta(quick, resolutions, tasks, timing, records) -> dict[str, Any]:
+    return {
         "quick": quick,
         "resolutions": list(resolutions),
         "tasks": [t.name for t in tasks],
@@ -152,7 +161,6 @@ def collect(
         "timing_s": timing,
         "law_verdict": C.law_verdict(records),
     }
-    return records, meta
 
 
 def run_validation(out_dir: Path, quick: bool = False) -> int:
