@@ -53,6 +53,8 @@ import numpy as np
 
 from mjcable import menagerie
 from mjcable.cables import mjchain
+from mjcable.cables.shape_model import ElasticaModel
+from mjcable.cables.statics import held_chain_statics
 from mjcable.core.geometry import wrap_angle
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
@@ -323,11 +325,9 @@ class MujocoIiwaPlant(Plant):
         self._wall += _time.perf_counter() - wall0
         self._check_health()
 
-    def statics(self):
-        """The chain's quasi-static model, where it has one (:func:`mjcable.experiments.oracle.
-        held_chain_statics`)."""
-        from mjcable.experiments.oracle import held_chain_statics
-
+    def statics(self) -> ElasticaModel | None:
+        """The chain's quasi-static model, where it has one
+        (:func:`mjcable.cables.statics.held_chain_statics`)."""
         return held_chain_statics(
             self.task, self.params, planar=self.planar, on_table=self.on_table
         )
