@@ -13,14 +13,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mjcable.cables.statics import chain_statics
+from mjcable.core.shape_rules import START_TANGENT_ATOL, shortest_chord, start_tangent
 from mjcable.core.task import (
-    START_TANGENT_ATOL,
     Cable,
     Task,
     find_tasks,
     load_task,
-    shortest_chord,
-    start_tangent,
     task_from_dict,
     task_to_toml,
 )

@@ -24,7 +24,7 @@ The path is rejected, and another drawn, if at any substep:
   :func:`mjcable.core.workspace.pose_reachable` (the initial poses with ``start``: each gripper on
   its arm's side);
 * the cable crosses itself (:func:`mjcable.core.geometry.self_intersects` on the model's points) or
-  bends tighter than :func:`mjcable.core.task.curvature_limit` at a joint of the model;
+  bends tighter than :func:`mjcable.core.shape_rules.curvature_limit` at a joint of the model;
 
 and at the end if the desired shape is within the family's MIN_CHANGE_MM (mean point distance)
 of the initial one, is not what the family promises, or the task fails
@@ -89,13 +89,13 @@ import numpy as np
 from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 from mjcable.core import workspace
 from mjcable.core.geometry import resample_by_arclength, segment_angles, self_intersects, unit
+from mjcable.core.shape_rules import curvature_limit
 from mjcable.core.task import (
     SETUP_DOF,
     SETUPS,
     BenchmarkInfo,
     Cable,
     Task,
-    curvature_limit,
     task_from_dict,
     task_to_toml,
 )
