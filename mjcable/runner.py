@@ -31,10 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from mjcable.cables.shape_model import EquilibriumNotFound
 from mjcable.core.task import Task
 from mjcable.episode import Episode, RunLog
-from mjcable.errors import ConfigError, PlannerFailure, RunFailure
+from mjcable.errors import ConfigError, EquilibriumNotFound, PlannerFailure, RunFailure
 from mjcable.perception import Perception, Sensor
 from mjcable.planners import DEFAULT_ETA, PlannerContext, make_planner
 
@@ -143,25 +142,20 @@ class RunResult:
     statics: Any = None
 
 
-#: Errors that end a run with `success: false` instead of propagating.
-RUN_ERRORS = (
-    RunFailure,
-    PlannerFailure,
-    EquilibriumNotFound,
-    FloatingPointError,
-    np.linalg.LinAlgError,
-    ValueError,
-)
+#: Errors that end a run with `success: false` instead of propagating: the project's own run
+#: failures (plant, planner, a shape model that found no equilibrium) and numerical breakdowns.
+#: Anything else is a bug and propagates (a batch reports it as a crashed run).
+RUN_ERRORS = (RunFailure, EquilibriumNotFound, FloatingPointError, np.linalg.LinAlgError)
 
 
 def describe_failure(exc: BaseException) -> str:
     """The `reason` of a run that ended with `exc`."""
+    if isinstance(exc, PlannerFailure):
+        return f"planner: {exc}"
     if isinstance(exc, RunFailure):
         return exc.reason
     if isinstance(exc, EquilibriumNotFound):
         return f"planner: shape model failed ({exc})"
-    if isinstance(exc, PlannerFailure):
-        return f"planner: {exc}"
     return f"error: {type(exc).__name__}: {exc}"
 
 
@@ -198,7 +192,7 @@ def run_task(
     summary = episode.summary(config.planner, planner.diagnostics())
     try:  # the plant's own statics, for the oracle; optional, and never worth the run
         statics = episode.plant.statics()
-    except (ValueError, EquilibriumNotFound):
+    except (EquilibriumNotFound, ValueError):
         statics = None
     final = np.asarray(episode.shape, float)
     return RunResult(summary, episode.profiles, final, episode.log, task, statics)

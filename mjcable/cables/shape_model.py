@@ -34,10 +34,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from mjcable.core.geometry import segment_angles
-
-
-class EquilibriumNotFound(RuntimeError):
-    """Newton's method did not converge (the poses are out of reach, or the branch ended)."""
+from mjcable.errors import EquilibriumNotFound
 
 
 @dataclass

@@ -141,7 +141,7 @@ OUTCOME_FLOOR = 0.02
 MAX_ATTEMPTS = 60
 
 
-class PathRejected(Exception):
+class PathRejected(MjcableError):
     """A drawn path broke one of the checks; `reason` is a short key (counted per family)."""
 
     def __init__(self, reason: str, detail: str = ""):
