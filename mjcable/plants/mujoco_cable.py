@@ -7,10 +7,11 @@ cable's axis lies in the plane z = d/2, just touching a table whose top is z = 0
 
 Choices made here
 -----------------
-- Ideal grippers. Each gripper is a body with three joints (slide x, slide y, hinge z: its qpos
-  *is* the pose g = (x, y, phi)) and a large mass (100 kg), driven kinematically: before every
-  physics step its qpos is set to the linearly interpolated commanded pose and its qvel to the
-  commanded velocity, so the simulated cable sees the grippers' true motion. (Mocap bodies have
+- Ideal grippers (:mod:`mjcable.plants.ideal_grippers`). Each gripper is a body with three
+  joints (slide x, slide y, hinge z: its qpos *is* the pose g = (x, y, phi)) and a large mass
+  (100 kg), driven kinematically: before every physics step its qpos is set to the linearly
+  interpolated commanded pose and its qvel to the commanded velocity, so the simulated cable
+  sees the grippers' true motion. (Mocap bodies have
   no velocity in MuJoCo, so a weld to one lags behind a moving gripper by about
   2 * timeconst * speed: 1 mm at 0.2 m/s. With the velocity fed forward the weld residual is
   micrometres except for a step or two after a sudden change of velocity.) End 1's capsule is a
@@ -64,13 +65,23 @@ import numpy as np
 
 from mjcable.cables import mjchain
 from mjcable.cables.statics import held_chain_statics
-from mjcable.core.geometry import wrap_angle
 from mjcable.core.task import Task
-from mjcable.errors import ConfigError, PlantFailure
-from mjcable.plants import SEGMENTS, Option, checked_target
-from mjcable.plants.base import Plant
+from mjcable.errors import PlantFailure
+from mjcable.plants import SEGMENTS, Option
+from mjcable.plants.ideal_grippers import (
+    DAMPING,
+    GRIPPER_MASS,
+    MAX_STRAIN,
+    TIMESTEP,
+    IdealGripperPlant,
+    add_gripper,
+    choice,
+    count,
+    disable_autoreset,
+    flag,
+    number,
+)
 
-_GRIPPER_MASS = 100.0  # kg; the weld's reaction barely moves it, and it is reset every step
 _MAX_BEND = math.radians(170.0)
 
 #: Marker colours for :meth:`MujocoCablePlant.render` (RGBA).
@@ -82,37 +93,22 @@ MARKER_COLOURS = {
 _OTHER_COLOURS = ((1.0, 0.3, 0.8, 0.9), (1.0, 0.9, 0.1, 0.9), (0.6, 0.4, 1.0, 0.9))
 
 
-def _number(name: str, value: Any, lower: float = 0.0, strict: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-    if value < lower or (strict and value == lower):
-        raise ConfigError(
-            f"{name}: expected a number {'>' if strict else '>='} {lower}, got {value!r}"
-        )
-    return float(value)
-
-
-class MujocoCablePlant(Plant):
+class MujocoCablePlant(IdealGripperPlant):
     """The MuJoCo capsule chain with ideal grippers (see the module docstring)."""
 
     #: The keywords of the constructor, checked before it runs (:func:`check_plant_options`).
     OPTIONS = {
         "segments": SEGMENTS,
-        "timestep": Option(float, 0.0, 0.01, low_open=True),
+        "timestep": TIMESTEP,
         "bending_law": Option(str, choices=tuple(mjchain.BENDING_LAWS)),
         "end_treatment": Option(str, choices=tuple(mjchain.END_TREATMENTS)),
         "on_table": Option(bool),
         "friction": Option(float, 0.0),
-        "max_strain": Option(float, 0.0, low_open=True),
-        "damping": Option(float, 0.0, optional=True),
+        "max_strain": MAX_STRAIN,
+        "damping": DAMPING,
         "armature": Option(float, 0.0, optional=True),
         "planar": Option(bool),
     }
-
-    @classmethod
-    def time_step(cls, options: dict[str, Any]) -> float:
-        """Every move lasts a whole number of physics steps."""
-        return float(options.get("timestep", 0.002))
 
     def __init__(
         self,
@@ -129,39 +125,25 @@ class MujocoCablePlant(Plant):
         armature: float | None = None,
         planar: bool = True,
     ):
-        if isinstance(segments, bool) or not isinstance(segments, int) or segments < 3:
-            raise ConfigError(f"segments: expected an integer >= 3, got {segments!r}")
-        if bending_law not in mjchain.BENDING_LAWS:
-            raise ConfigError(
-                f"bending_law: expected one of {', '.join(mjchain.BENDING_LAWS)}, "
-                f"got {bending_law!r}"
-            )
-        if end_treatment not in mjchain.END_TREATMENTS:
-            raise ConfigError(
-                f"end_treatment: expected one of {', '.join(mjchain.END_TREATMENTS)}, "
-                f"got {end_treatment!r}"
-            )
-        if not isinstance(on_table, bool):
-            raise ConfigError(f"on_table: expected true or false, got {on_table!r}")
-        if not isinstance(planar, bool):
-            raise ConfigError(f"planar: expected true or false, got {planar!r}")
-        self.planar = planar
-        self.timestep = _number("timestep", timestep)
-        self.max_strain_limit = _number("max_strain", max_strain)
-        self.friction = _number("friction", friction, strict=False)
+        count("segments", segments)
+        choice("bending_law", bending_law, mjchain.BENDING_LAWS)
+        choice("end_treatment", end_treatment, mjchain.END_TREATMENTS)
+        flag("on_table", on_table)
+        flag("planar", planar)
+        super().__init__(task, timestep=timestep, max_strain=max_strain)
+        self.friction = number("friction", friction, strict=False)
         if damping is not None:
-            damping = _number("damping", damping, strict=False)
+            damping = number("damping", damping, strict=False)
         if armature is not None:
-            armature = _number("armature", armature, strict=False)
-        self.task = task
+            armature = number("armature", armature, strict=False)
+        self.planar = planar
         self.on_table = on_table
-        cable = task.cable
         self.params = mjchain.ChainParams.from_task(
             task,
             segments=segments,
             bending_law=bending_law,
             end_treatment=end_treatment,
-            grasp_length=cable.segment_length,
+            grasp_length=task.cable.segment_length,
             damping=damping,
             armature=armature,
             gravcomp=0.0 if on_table else 1.0,
@@ -169,58 +151,56 @@ class MujocoCablePlant(Plant):
             conaffinity=0,
             friction=self.friction,
         )
-        self.z = 0.5 * cable.diameter  # the cable's plane
+        self.z = 0.5 * task.cable.diameter  # the cable's plane
         self._poses = task.grasp_poses()
         self._drive = self._poses.copy()  # driven poses (angles continuous)
+        self._build()
+        self._lay_initial_shape()
+        self._max_gap = 0.0
+        self._max_angle_gap = 0.0
+        self._max_bend = 0.0
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._check()
 
+    def _build(self) -> None:
+        """The scene with the chain in it, compiled; the addresses the plant reads."""
         spec = self._build_spec()
         try:
             self.handles = mjchain.add_chain(
                 spec,
                 mjchain.find_body(spec, "grip1"),
                 self.params,
-                task.initial,
+                self.task.initial,
                 end_angles=(float(self._poses[0, 2]), float(self._poses[1, 2])),
                 holder="grip2",
             )
         except ValueError as exc:
             raise PlantFailure(f"cannot lay the chain along the initial shape: {exc}") from None
-        if planar:  # hinges about the plane normal, pitch hinges at the ends
-            mjchain.make_planar(spec, self.handles, end_pitch=not on_table)
+        if self.planar:  # hinges about the plane normal, pitch hinges at the ends
+            mjchain.make_planar(spec, self.handles, end_pitch=not self.on_table)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
-        m, d = self.model, self.data
-        self._qadr = np.array(
-            [[m.joint(f"grip{e}_{c}").qposadr[0] for c in ("x", "y", "phi")] for e in (1, 2)]
-        )
-        self._vadr = np.array(
-            [[m.joint(f"grip{e}_{c}").dofadr[0] for c in ("x", "y", "phi")] for e in (1, 2)]
-        )
+        m = self.model
+        self._bind_grippers()
         self._ball_w = np.array([m.joint(j).qposadr[0] for j in self.handles.joints])
-        dofs = 1 if planar else 3
+        dofs = 1 if self.planar else 3
         self._ball_dofs = np.concatenate(
             [m.joint(j).dofadr[0] + np.arange(dofs) for j in self.handles.joints]
         )
         self._nodes = mjchain.node_site_ids(m, self.handles)
         self._tip = m.site(self.handles.tip_site).id
         self._hold = m.site(self.handles.hold_site).id
-        d.qpos[self._qadr] = self._drive
-        if planar:
+
+    def _lay_initial_shape(self) -> None:
+        """The grippers at their initial poses, the chain at rest in the task's initial shape."""
+        m, d = self.model, self.data
+        self._set_grippers(self._drive, np.zeros((2, 3)))
+        if self.planar:
             angles = np.asarray(self.handles.initial_angles) - self.params.rest_angle_array
             d.qpos[self._ball_w] = mjchain.imperfection(self.params, angles)
         else:
             mjchain.set_shape(m, d, self.handles)
         mujoco.mj_forward(m, d)
-
-        self._steps = 0
-        self._failure: str | None = None
-        self._max_plane = 0.0
-        self._max_strain = 0.0
-        self._max_gap = 0.0
-        self._max_angle_gap = 0.0
-        self._max_bend = 0.0
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
-        self._check()
 
     # -- scene ---------------------------------------------------------------------------------
 
@@ -238,9 +218,7 @@ class MujocoCablePlant(Plant):
         else:  # ~0.05 ms per step (M = 20): one weld, no contacts
             opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
             opt.solver = mujoco.mjtSolver.mjSOL_PGS
-        autoreset = getattr(mujoco.mjtDisableBit, "mjDSBL_AUTORESET", None)
-        if autoreset is not None:
-            opt.disableflags |= int(autoreset)
+        disable_autoreset(opt)
         visual = getattr(spec.visual, "global_", None) or getattr(
             spec.visual, "global"
         )  # 3.2: global
@@ -263,16 +241,7 @@ class MujocoCablePlant(Plant):
         spec.worldbody.add_camera(name="top", pos=[0.35, 0.0, 1.6], quat=[1.0, 0, 0, 0], fovy=45.0)
 
         for e in (1, 2):
-            body = spec.worldbody.add_body(name=f"grip{e}", pos=[0.0, 0.0, self.z])
-            body.add_joint(name=f"grip{e}_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
-            body.add_joint(name=f"grip{e}_y", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
-            body.add_joint(name=f"grip{e}_phi", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
-            body.mass = _GRIPPER_MASS
-            body.inertia = [1.0, 1.0, 1.0]
-            body.ipos = [0.0, 0.0, 0.0]  # MuJoCo 3.2 leaves ipos and iquat unset
-            body.iquat = [1.0, 0.0, 0.0, 0.0]
-            if hasattr(body, "explicitinertial"):
-                body.explicitinertial = True
+            body = add_gripper(spec, e, [0.0, 0.0, self.z])
             # Visual only: a small block around the held end, along the cable direction.
             sign = -1.0 if e == 1 else 1.0
             body.add_geom(
@@ -282,50 +251,17 @@ class MujocoCablePlant(Plant):
                 rgba=[0.3, 0.3, 0.35, 1.0],
                 contype=0,
                 conaffinity=0,
-                mass=_GRIPPER_MASS,  # used where the compiler takes inertia from geoms
+                mass=GRIPPER_MASS,  # used where the compiler takes inertia from geoms
             )
         return spec
 
     # -- protocol ------------------------------------------------------------------------------
-
-    @property
-    def time(self) -> float:
-        """Simulated seconds since construction (whole steps)."""
-        return self._steps * self.timestep
 
     def measure(self) -> np.ndarray:
         """The task's N points, resampled by arc length along the chain's nodes."""
         return mjchain.measure(
             self.model, self.data, self.handles, self.task.cable.points, self._nodes
         )
-
-    def poses(self) -> np.ndarray:
-        return self._poses.copy()
-
-    def move(self, target: np.ndarray, duration: float) -> None:
-        if self._failure is not None:
-            raise PlantFailure(self._failure)
-        target = checked_target(target, duration)
-        dt = self.timestep
-        steps = max(1, round(duration / dt))
-        start = self._drive
-        delta = target - self._poses
-        delta[:, 2] = wrap_angle(target[:, 2] - self._drive[:, 2])  # the short way round
-        end = start + delta
-        velocity = delta / (steps * dt)
-        m, d = self.model, self.data
-        qadr, vadr = self._qadr, self._vadr
-        step = mujoco.mj_step
-        for k in range(steps):
-            d.qpos[qadr] = start + delta * (k / steps)
-            d.qvel[vadr] = velocity
-            step(m, d)
-        d.qpos[qadr] = end  # exactly the commanded poses (the integrator is off by ~1e-12)
-        self._steps += steps
-        self._drive = end
-        self._poses = target
-        mujoco.mj_kinematics(m, d)
-        self._check()
 
     def statics(self):
         """The chain's quasi-static model, where it has one
@@ -359,32 +295,10 @@ class MujocoCablePlant(Plant):
 
     # -- health --------------------------------------------------------------------------------
 
-    def _fail(self, reason: str) -> None:
-        self._failure = reason
-        raise PlantFailure(reason)
-
     def _check(self) -> None:
+        self._check_state()
         d = self.data
-        when = f"at t = {self.time:.3f} s (step {self._steps})"
-        for i in range(len(d.warning)):
-            w = d.warning[i]
-            if w.number > 0:
-                name = mujoco.mjtWarning(i).name
-                what = {
-                    "mjWARN_BADQACC": "non-finite or huge acceleration",
-                    "mjWARN_BADQVEL": "non-finite or huge velocity",
-                    "mjWARN_BADQPOS": "non-finite or huge position",
-                    "mjWARN_CONTACTFULL": "contact buffer full",
-                    "mjWARN_CNSTRFULL": "constraint buffer full",
-                    "mjWARN_INERTIA": "bad inertia",
-                    "mjWARN_BADCTRL": "bad control",
-                }.get(name, "warning")
-                self._fail(
-                    f"diverged: MuJoCo {name} ({what}, {w.number} times, last info {w.lastinfo}) "
-                    f"{when}"
-                )
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
-            self._fail(f"diverged: non-finite MuJoCo state {when}")
+        when = self._when()
         nodes = d.site_xpos[self._nodes]
         plane = float(np.max(np.abs(nodes[:, 2] - self.z)))
         self._max_plane = max(self._max_plane, plane)

@@ -13,9 +13,9 @@ from scipy.linalg import eigh
 from scipy.optimize import least_squares
 from scipy.signal import find_peaks
 
+from mjcable.cables import flex_rod as flexrod
 from mjcable.cables import mjchain
 from mjcable.core.task import Cable
-from mjcable.plants import mujoco_flex as flexrod
 from mjcable.validation import references as ref
 from mjcable.validation.cases.base import (
     COMPRESSION,
