@@ -11,7 +11,7 @@ import pytest
 from mjcable.cli import main
 from mjcable.core import workspace
 from mjcable.core.geometry import resample_by_arclength, segment_angles, self_intersects
-from mjcable.core.task import SETUP_DOF, find_tasks, load_task, task_to_toml
+from mjcable.core.task import SETUP_DOF, SETUPS, find_tasks, load_task, task_to_toml
 from mjcable.experiments import benchgen
 from mjcable.experiments.benchgen import PathRejected
 from mjcable.experiments.oracle import arclength_weights
@@ -44,7 +44,7 @@ def test_generated_tasks_load_and_cover_every_setup_and_family(generated):
     for model, tasks in generated.items():
         assert len(tasks) == ALL_PAIRS
         pairs = {(t.setup, t.benchmark.family) for t in tasks}
-        assert pairs == set(benchgen.combos(benchgen.SETUPS, benchgen.FAMILIES))
+        assert pairs == set(benchgen.combos(SETUPS, benchgen.FAMILIES))
         for task in tasks:
             assert task.benchmark.model == model
             assert (
@@ -143,7 +143,7 @@ def test_the_snap_detector_catches_a_snap_through(monkeypatch):
     with pytest.raises(PathRejected) as info:
         benchgen.follow(statics, benchgen.start(statics, start), np.array([start, end]))
     assert info.value.reason == "fold"
-    monkeypatch.setattr(benchgen, "MIN_SOFTEST_MODE", -math.inf)
+    monkeypatch.setattr(benchgen.paths, "MIN_SOFTEST_MODE", -math.inf)
     with pytest.raises(PathRejected) as info:
         benchgen.follow(statics, benchgen.start(statics, start), np.array([start, end]))
     assert info.value.reason == "snap"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import REPO
 
-from mjcable.core.task import find_tasks, task_to_toml
+from mjcable.core.task import SETUPS, find_tasks, task_to_toml
 from mjcable.experiments import benchgen
 
 SETS = {"reconfig-mass-spring": ("mass-spring", 1), "reconfig-chain": ("mujoco", 2)}
@@ -22,13 +22,13 @@ def test_a_published_set_is_its_generator_output(name):
     model, seed = SETS[name]
     folder = REPO / "benchmarks" / name / "tasks"
     assert len(find_tasks(folder)) == COUNT
-    pairs = benchgen.combos(benchgen.SETUPS, benchgen.FAMILIES)
+    pairs = benchgen.combos(SETUPS, benchgen.FAMILIES)
     for index in SAMPLE:
         setup, family = pairs[index % len(pairs)]
         task_name = f"bench-{setup.lower()}-{family}-{index:03d}"
         made = benchgen.make_task(task_name, setup, family, model, benchgen.task_seed(seed, index))
         expected = (
-            "# Made by `mjcable make-benchmark` (mjcable/experiments/benchgen.py).\n"
+            "# Made by `mjcable make-benchmark` (mjcable/experiments/benchgen/).\n"
             + task_to_toml(made.task)
         )
         assert (folder / f"{task_name}.toml").read_text() == expected
