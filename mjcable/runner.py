@@ -107,12 +107,18 @@ def check_config(config: RunConfig, task: Task) -> None:
     resources (a robot model on disk), a control period that is a whole number of the plant's
     simulation steps (else the log would not step by dt), and a lambda that gives at most
     :data:`MAX_STAGES` stages. Raises ConfigError (MenagerieNotFound) naming the problem."""
-    from mjcable.plants import check_plant_options, check_plant_resources, plant_time_step
+    from mjcable.plants import (
+        check_plant_options,
+        check_plant_resources,
+        check_plant_task,
+        plant_time_step,
+    )
 
     config.validate()
     config.perception.validate(task.cable.points)
     check_plant_options(config.model, config.plant_options)
     check_plant_resources(config.model)
+    check_plant_task(config.model, task)
     step = plant_time_step(config.model, config.plant_options)
     if step is not None and step > 0:
         ratio = config.dt / step

@@ -235,10 +235,15 @@ def test_clamped_first_point_must_stay(setup):
     _bad(data, "shape.desired[0]", "clamps the first cable point")
 
 
-def test_shape_outside_the_workspace():
+def test_a_shape_outside_the_arms_workspace_is_refused_by_the_arms_only():
+    from mjcable.runner import RunConfig, check_config
+
     data = task_dict()
-    data["shape"]["desired"] = straight(10, 0.7, 2.0)
-    _bad(data, "shape.desired[0]", "workspace")
+    data["shape"]["desired"] = straight(10, 0.7, 2.0)  # y = 2 m: beyond both arms
+    task = task_from_dict(data, "x.toml")  # a task is plain data: any plane position loads
+    check_config(RunConfig(model="mass-spring"), task)
+    with pytest.raises(TaskError, match=r"x.toml: shape.desired\[0\]: .* outside the arms' "):
+        check_config(RunConfig(model="mujoco-iiwa"), task)
 
 
 def test_plant_values_are_checked():

@@ -10,7 +10,6 @@ from typing import Any
 
 import numpy as np
 
-from mjcable.core import workspace
 from mjcable.core.geometry import poses_from_shape
 from mjcable.core.shape_rules import (
     POSE_ATOL,
@@ -197,7 +196,6 @@ def read_task(data: dict, source: str = "<task>") -> Task:
     initial, desired, initial_poses = _read_shapes(_table(data, "shape", src), cable, src)
     plant = _read_mismatch(_table(data, "plant", src, required=False), src)
     check_clamps(setup, initial, desired, unreachable, src)
-    _check_in_workspace(initial, desired, src)
     benchmark = None
     if "benchmark" in data:
         benchmark = _benchmark(_table(data, "benchmark", src), setup, initial, desired, src)
@@ -265,18 +263,6 @@ def _read_mismatch(p: dict, src: str) -> PlantMismatch:
     if abs(mismatch.natural_curvature) >= math.pi / 2:
         raise TaskError(src, "plant.natural_curvature", "expected |value| < pi/2 rad per joint")
     return mismatch
-
-
-def _check_in_workspace(initial: np.ndarray, desired: np.ndarray, src: str) -> None:
-    for where, pts in (("shape.initial", initial), ("shape.desired", desired)):
-        bad = workspace.first_point_outside(pts)
-        if bad is not None:
-            raise TaskError(
-                src,
-                f"{where}[{bad}]",
-                f"point ({pts[bad, 0]:.3f}, {pts[bad, 1]:.3f}) m is outside the arms' workspace "
-                f"{workspace.describe()}",
-            )
 
 
 def _initial_poses(rows: Any, initial: np.ndarray, cable: Cable, src: str) -> np.ndarray:

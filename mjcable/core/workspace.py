@@ -1,5 +1,6 @@
-"""The planar workspace every task must lie in, and the grasp poses the two KUKA iiwa 14 arms of
-the `mujoco-iiwa` scene can hold.
+"""The planar workspace the two KUKA iiwa 14 arms of the `mujoco-iiwa` scene reach, and the grasp
+poses they can hold. A task run on `mujoco-iiwa` must lie in it (the plant's ``check_task``); the
+benchmark generator keeps every path in it, so its tasks run on every plant.
 
 Task coordinates are metres in the table-plane frame (x right, y away from the viewer); the scene
 (`mjcable.plants.mujoco_iiwa`) hangs the arms' bases above (0.2, 0) (arm 1, cable end 1) and
@@ -7,8 +8,8 @@ Task coordinates are metres in the table-plane frame (x right, y away from the v
 that it is.
 
 What the arms really follow (measured with the plant's own differential IK,
-``mujoco_iiwa.DualArmIK``, kinematics only, targets moved at the planners' speed limits of
-0.03 m/s and 0.08 rad/s; "fails" = IK residual above 1 mm):
+``mjcable.plants.iiwa.ik.DualArmIK``, kinematics only, targets moved at the planners' speed
+limits of 0.03 m/s and 0.08 rad/s; "fails" = IK residual above 1 mm):
 
 * One arm alone follows straight paths from the home poses to x = -0.05 m, y on a 0.1 m grid,
   phi in {0, +-0.8, +-1.6, +-2.4} within 0.02 mm (arm 1; the rest of that grid was not run),

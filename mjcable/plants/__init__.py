@@ -164,6 +164,11 @@ def check_plant_resources(name: str) -> None:
     plant_class(name).check_resources()
 
 
+def check_plant_task(name: str, task: Task) -> None:
+    """Whether plant `name` can hold `task` (``check_task`` classmethod); raises TaskError."""
+    plant_class(name).check_task(task)
+
+
 def plant_time_step(name: str, options: dict[str, Any]) -> float | None:
     """The simulation step of plant `name` with `options` (a move lasts a whole number of
     them), or None where the plant does not say (``time_step`` classmethod)."""

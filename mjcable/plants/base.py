@@ -7,7 +7,8 @@ It never sees the planner.
 
 Subclasses implement :meth:`measure`, :meth:`poses`, :meth:`move` and :meth:`diagnostics` and
 keep :attr:`time`. Optional, with defaults here: :attr:`OPTIONS` (the keywords the plant takes,
-checked before it is built), :meth:`check_resources` (files it needs), :meth:`time_step` (its
+checked before it is built), :meth:`check_resources` (files it needs), :meth:`check_task`
+(tasks it cannot hold), :meth:`time_step` (its
 simulation step), :meth:`statics` (its own quasi-static model, for the oracle) and
 :meth:`render` (a picture, for videos).
 """
@@ -33,6 +34,12 @@ class Plant:
     def check_resources(cls) -> None:
         """Raise an MjcableError naming what is missing (e.g. a robot model on disk), before
         anything runs. Default: nothing needed."""
+
+    @classmethod
+    def check_task(cls, task: Any) -> None:
+        """Raise a :class:`~mjcable.errors.TaskError` naming the field if this plant cannot hold
+        `task` (e.g. a shape beyond its arms' reach), before anything runs. Default: any task
+        that loads."""
 
     @classmethod
     def time_step(cls, options: dict[str, Any]) -> float | None:
