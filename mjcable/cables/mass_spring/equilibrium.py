@@ -136,68 +136,31 @@ class StaticsMixin:
         return True
 
     def _newton(self, fext, gtol: float, xtol: float, max_iter: int) -> tuple[int, float]:
+        """Newton iterations from the current state, the driven points fixed; returns (iterations,
+        max |grad| over the free DoFs). ``mu`` is the Levenberg shift, kept between iterations."""
         S = self._S
-        f0, f1 = self._f0, self._f1
-        fs = self._fs
         mu = 0.0
         diag_scale = 0.0
         gnorm = math.inf
         for it in range(1, max_iter + 1):
             abN = self._kernel(0.0, 0.0, 1.0, 1.0, False)
-            grad = -self._bvec  # interleaved dE/dc
-            if fext is not None:
-                grad = grad - fext.T.ravel()
-            g = grad[fs].copy()
+            g = self._free_gradient(fext)
             gnorm = float(np.abs(g).max())
             if gnorm <= gtol:
                 return it - 1, gnorm
             E = self._potential(fext, parts=True)
             E_tot = E[0] + E[1] - E[2]
             slack = 8 * np.finfo(float).eps * (abs(E[0]) + abs(E[1]) + abs(E[2]) + 1e-300)
-            # upper band for banded Cholesky, (BW + 1, nf)
-            ab = abN.reshape(self._nd, self._nb)[fs, BW : 2 * BW + 1].T.copy(order="F")
+            ab = self._upper_band(abN)
             if diag_scale == 0.0:
                 diag_scale = float(np.abs(ab[-1]).max())
             base = S.copy()
-            lengths = None
-            # Direction: exact Hessian if positive definite; else without the negative stiffness
-            # of compressed springs; else that plus a Levenberg shift mu.
-            projected = False
-            while True:
-                a2 = ab.copy(order="F")
-                a2[-1] += mu
-                _, dx, info = _dpbsv(a2, -g, lower=0, overwrite_ab=1, overwrite_b=0)
-                if info == 0:
-                    break
-                if not projected:
-                    projected = True
-                    abP = self._kernel(0.0, 0.0, 1.0, 1.0, False, no_compression=True)
-                    ab = abP.reshape(self._nd, self._nb)[fs, BW : 2 * BW + 1].T.copy(order="F")
-                    continue
-                mu = max(10.0 * mu, 1e-10 * diag_scale)
+            dx, mu = self._newton_direction(ab, g, mu, diag_scale)
             dxp = dx.reshape(-1, 2).T
-            if self._proj is not None:  # lengths and their linearised change along the step
-                segs = self._proj[0]
-                dfull = np.zeros((2, self.n))
-                dfull[:, f0:f1] = dxp
-                u = self._D[:, segs] / self._l[segs]
-                lengths = (self._l[segs], (u * (dfull[:, segs + 1] - dfull[:, segs])).sum(axis=0))
+            lengths = self._predicted_lengths(dxp)
             slope = float(g @ dx)
-            alpha = 1.0
-            accepted = False
-            while alpha >= 1e-10 and not accepted:
-                # the projected trial point first, then the plain one
-                for proj in (lengths, None) if lengths is not None else (None,):
-                    if not self._trial(base, dxp, alpha, proj) and proj is not None:
-                        continue  # not projected: the plain point comes next anyway
-                    self._geom_valid = False
-                    En = self._potential(fext)
-                    if En <= E_tot + 1e-4 * alpha * slope + slack:
-                        accepted = True
-                        break
-                else:
-                    alpha *= 0.5
-            if not accepted:
+            alpha = self._line_search(base, dxp, lengths, fext, E_tot, slope, slack)
+            if alpha is None:
                 S[:] = base
                 self._geom_valid = False
                 if mu < diag_scale:
@@ -214,11 +177,79 @@ class StaticsMixin:
                 mu = 0.1 * mu if mu > 1e-12 * diag_scale else 0.0
                 if step <= xtol:
                     self._kernel(0.0, 0.0, 1.0, 1.0, False)
-                    grad = -self._bvec if fext is None else -self._bvec - fext.T.ravel()
-                    return it, float(np.abs(grad[fs]).max())
+                    return it, float(np.abs(self._free_gradient(fext)).max())
         raise SolveFailure(
             f"equilibrium: no convergence in {max_iter} Newton iterations "
             f"(max |grad| {gnorm:.3g} N > {gtol:.3g} N)",
             max_iter,
             gnorm,
         )
+
+    def _free_gradient(self, fext: np.ndarray | None) -> np.ndarray:
+        """dE/dc over the free DoFs (interleaved) from the last kernel evaluation at
+        (cm, cv, cc, hs) = (0, 0, 1, 1), the external force's work included."""
+        grad = -self._bvec
+        if fext is not None:
+            grad = grad - fext.T.ravel()
+        return grad[self._fs].copy()
+
+    def _upper_band(self, ab: np.ndarray) -> np.ndarray:
+        """The free DoFs' block of a flat band matrix as the upper band for banded Cholesky,
+        (BW + 1, nf) in Fortran order."""
+        return ab.reshape(self._nd, self._nb)[self._fs, BW : 2 * BW + 1].T.copy(order="F")
+
+    def _newton_direction(
+        self, ab: np.ndarray, g: np.ndarray, mu: float, diag_scale: float
+    ) -> tuple[np.ndarray, float]:
+        """The Newton step for gradient g and the Levenberg shift it took: with the exact Hessian
+        ``ab`` if positive definite; else without the negative stiffness of compressed springs;
+        else that plus a shift mu, raised tenfold until Cholesky succeeds."""
+        projected = False
+        while True:
+            a2 = ab.copy(order="F")
+            a2[-1] += mu
+            _, dx, info = _dpbsv(a2, -g, lower=0, overwrite_ab=1, overwrite_b=0)
+            if info == 0:
+                return dx, mu
+            if not projected:
+                projected = True
+                ab = self._upper_band(self._kernel(0.0, 0.0, 1.0, 1.0, False, no_compression=True))
+                continue
+            mu = max(10.0 * mu, 1e-10 * diag_scale)
+
+    def _predicted_lengths(self, dxp: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """(l, dl) of the segments with a free end: their lengths and the change a step dxp
+        (2, free points) makes to them to first order; None if no segment has a free end."""
+        if self._proj is None:
+            return None
+        segs = self._proj[0]
+        dfull = np.zeros((2, self.n))
+        dfull[:, self._f0 : self._f1] = dxp
+        u = self._D[:, segs] / self._l[segs]
+        return self._l[segs], (u * (dfull[:, segs + 1] - dfull[:, segs])).sum(axis=0)
+
+    def _line_search(
+        self,
+        base: np.ndarray,
+        dxp: np.ndarray,
+        lengths: tuple[np.ndarray, np.ndarray] | None,
+        fext: np.ndarray | None,
+        E_tot: float,
+        slope: float,
+        slack: float,
+    ) -> float | None:
+        """Armijo backtracking from ``base`` along dxp with a round-off slack (the energy decrease
+        near convergence is below round-off), halving alpha down to 1e-10 and trying at each alpha
+        the trial point projected onto the predicted lengths first, then the plain one. Leaves
+        the accepted point in _S and returns its alpha, or None if none is accepted."""
+        alpha = 1.0
+        while alpha >= 1e-10:
+            for proj in (lengths, None) if lengths is not None else (None,):
+                if not self._trial(base, dxp, alpha, proj) and proj is not None:
+                    continue  # not projected: the plain point comes next anyway
+                self._geom_valid = False
+                En = self._potential(fext)
+                if En <= E_tot + 1e-4 * alpha * slope + slack:
+                    return alpha
+            alpha *= 0.5
+        return None

@@ -166,6 +166,20 @@ class KernelMixin:
         compressed springs by 0 in the matrix.
         """
         kthc, kllsc, kdc, cvkd, mcc, mkintc, kj1c, kj0c = self._consts(cm, cv, cc)
+        self._segment_forces()
+        self._segment_blocks(cc, kthc, kllsc, kdc, cvkd, mcc, mkintc, moving, no_compression)
+        self._segment_rhs(hs, cc, kj1c, kj0c, moving)
+        # band matrix cm M + D^T B D
+        w = self._asm_w
+        self._Ball.take(self._asm_src, out=w)
+        np.multiply(w, self._asm_sgn, w)
+        ab = np.bincount(self._asm_dst, w, self._band_size)
+        self._ab = ab
+        return ab
+
+    def _segment_forces(self) -> None:
+        """Segment frames (1/l, 1/l^2, u = d/l, perp(u)), signed joint angles and torques
+        (deviation 2), spring tensions t, and the elastic segment force dE/dd into _sel."""
         mul, add, sub = np.multiply, np.add, np.subtract
         self._ensure_geometry()
         lens, il, rho, u, P = self._l, self._il, self._rho, self._u, self._P
@@ -195,12 +209,31 @@ class KernelMixin:
         sub(lens, self.l_s, t)
         mul(t, self.k_l, t)  # spring tension
         # elastic segment force dE/dd = t u + (m_j / l) perp(u)
-        c0, c1, c2, c3, c4, c5, c6 = self._cf
+        c0 = self._cf[0]
         sel, t2m = self._sel, self._t2m
         mul(mseg, il, c0)
         mul(u, t, sel)
         mul(P, c0, t2m)
         add(sel, t2m, sel)
+
+    def _segment_blocks(
+        self,
+        cc: float,
+        kthc: np.ndarray,
+        kllsc: float,
+        kdc: float,
+        cvkd: float,
+        mcc: float,
+        mkintc: np.ndarray,
+        moving: bool,
+        no_compression: bool,
+    ) -> None:
+        """The segment blocks Bd, Bu, Bl of B from the frames of :meth:`_segment_forces`; with
+        ``moving``, also w = D v into _W. The coefficients are those of :meth:`_consts`."""
+        mul, add, sub = np.multiply, np.add, np.subtract
+        il, rho, u, P, t, mseg = self._il, self._rho, self._u, self._P, self._t, self._mseg
+        _, c1, c2, c3, c4, c5, c6 = self._cf
+        t2m = self._t2m
         # Bd = c2 I + c3 UU + c5 SYM + c6 UW (stretch, bending, damping; deviation 4):
         # c2 = cc (t/l + kth/l^2) + cc kd q/l, c3 = cc (k_l l_s/l - kth/l^2) - 2 cc kd q/l + cv kd,
         # c5 = -cc m/l^2, c6 = cc kd / l, with q = u.w, kth the angle stiffness of segment j.
@@ -248,16 +281,22 @@ class KernelMixin:
         mul(self._Gt_a, self._Gt_b, Bu)
         mul(Bu, mkintc, Bu)
         np.copyto(self._Bl, self._But)
-        # right-hand side in segment space: hs dE/dd + B w
+
+    def _segment_rhs(
+        self, hs: float, cc: float, kj1c: np.ndarray, kj0c: np.ndarray, moving: bool
+    ) -> None:
+        """The right-hand side in segment space, hs dE/dd + B w, mapped to the points as
+        -D^T of it into _bvec (via its (2, N) view _bT)."""
+        mul, add, sub = np.multiply, np.add, np.subtract
         bseg = self._bseg
-        mul(sel, hs, bseg)
+        mul(self._sel, hs, bseg)
         if moving:
-            r = self._r
-            mul(Bd, self._W_b, T22)
+            r, T22, Gt, W, t2m = self._r, self._T22, self._Gt, self._W, self._t2m
+            mul(self._Bd, self._W_b, T22)
             add(self._T22_0, self._T22_1, r)
             add(bseg, r, bseg)
             if cc:
-                z = self._z
+                z, c0 = self._z, self._cf[0]
                 mul(Gt, W, t2m)
                 add(self._t2m0, self._t2m1, self._om)  # segment angular rates
                 mul(kj1c, self._ome2, z)
@@ -266,13 +305,6 @@ class KernelMixin:
                 mul(Gt, z, r)
                 sub(bseg, r, bseg)
         sub(self._bsegp1, self._bsegp0, self._bT)
-        # band matrix cm M + D^T B D
-        w = self._asm_w
-        self._Ball.take(self._asm_src, out=w)
-        mul(w, self._asm_sgn, w)
-        ab = np.bincount(self._asm_dst, w, self._band_size)
-        self._ab = ab
-        return ab
 
     def _dense(self, ab: np.ndarray) -> np.ndarray:
         A = np.zeros((self._nd, self._nd))
