@@ -15,7 +15,7 @@ import pytest
 from scipy.optimize import minimize
 
 from mjcable.cables import mjchain
-from mjcable.cables.mjchain import ChainParams
+from mjcable.cables.chain_params import ChainParams
 from mjcable.core.geometry import poses_from_shape, unit
 from mjcable.core.task import task_from_dict
 from mjcable.errors import ConfigError, PlantFailure
@@ -451,7 +451,6 @@ def test_render_draws_markers():
 
 
 def test_grasp_end_treatment_holds_l_s_in_each_gripper():
-    from mjcable.cables.mjchain import ChainParams
 
     p = ChainParams(
         0.7, 0.004, 100e6, 0.02, segments=20, end_treatment="grasp", grasp_length=0.7 / 9

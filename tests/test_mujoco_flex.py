@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from mjcable.cables import flex_rod
 from mjcable.core.task import PlantMismatch, load_task
 from mjcable.errors import ConfigError, TaskError
 from mjcable.plants import make_plant
@@ -56,11 +57,11 @@ def _rod_energy(x: np.ndarray, rest: np.ndarray, ei: float) -> float:
 @pytest.mark.parametrize("end", ["corrected", "paper"])
 def test_bending_force_is_the_gradient_of_the_rod_energy_with_ei_from_e_and_d(end):
     cable = C.VALIDATION_CABLE
-    p = F.RodParams.from_cable(cable, elements=6, end_treatment=end, damping=0.0)
+    p = flex_rod.RodParams.from_cable(cable, elements=6, end_treatment=end, damping=0.0)
     spec = mujoco.MjSpec()
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_DISCRETE
     spec.option.gravity = [0.0, 0.0, 0.0]
-    h = F.add_rod(spec, p, "world", None)
+    h = flex_rod.add_rod(spec, p, "world", None)
     m = spec.compile()
     d = mujoco.MjData(m)
     d.qpos[:] = np.random.default_rng(3).normal(scale=0.01, size=m.nq)  # bent, out of plane too
@@ -144,9 +145,9 @@ def test_options_and_mismatch(task):
         make_plant("mujoco-flex", task, end_treatment="grasp")
     with pytest.raises(TaskError, match="natural_curvature"):
         F.MujocoFlexPlant(task.with_plant(PlantMismatch(natural_curvature=0.03)))
-    nominal = F.bending_stiffness(F.MujocoFlexPlant(task).model).copy()
+    nominal = flex_rod.bending_stiffness(F.MujocoFlexPlant(task).model).copy()
     scaled = F.MujocoFlexPlant(task.with_plant(PlantMismatch(bending_scale=1.5)))
-    np.testing.assert_allclose(F.bending_stiffness(scaled.model), 1.5 * nominal, rtol=1e-12)
+    np.testing.assert_allclose(flex_rod.bending_stiffness(scaled.model), 1.5 * nominal, rtol=1e-12)
     assert nominal.size == scaled.params.bending_vertices == 21
 
 

@@ -25,7 +25,7 @@ in ``tests/test_mujoco_flex.py``)
 * Damping: the flex's Rayleigh coefficient b (s): the bending force gets b times its own
   stiffness times the velocity (Kelvin-Voigt). Default b = sqrt(2) / omega_1, omega_1 the first
   clamped-clamped bending mode: the first mode at zeta = 0.71, the same quasi-static choice as
-  the capsule chain's joints (:attr:`mjcable.cables.mjchain.ChainParams.retardation_time`).
+  the capsule chain's joints (:attr:`mjcable.cables.chain_params.ChainParams.retardation_time`).
 * Mass: lumped, rho h per free vertex (rho h / 2 at a free end); the clamped vertices ride
   with their gripper.
 * Integrator: rod elasticity is supported only by ``discrete`` (implicit in position and

@@ -48,23 +48,16 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mjcable.cables.chain_layout import IMPERFECTION, imperfection, joint_angles, layout_angles
-from mjcable.cables.chain_params import BENDING_LAWS, END_TREATMENTS, ChainParams
+from mjcable.cables.chain_layout import joint_angles, layout_angles
+from mjcable.cables.chain_params import ChainParams
 from mjcable.core.geometry import resample_by_arclength
 
 __all__ = [
-    "BENDING_LAWS",
-    "END_TREATMENTS",
-    "IMPERFECTION",
     "ChainHandles",
-    "ChainParams",
     "add_chain",
     "chain_points",
     "end_gap",
     "find_body",
-    "imperfection",
-    "joint_angles",
-    "layout_angles",
     "make_planar",
     "measure",
     "node_site_ids",

@@ -24,7 +24,7 @@ import numpy as np
 from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
 
 # The plants' statics live with the cable models; named here too for the oracle's callers.
-from mjcable.cables.statics import chain_statics, held_chain_statics, plant_statics  # noqa: F401
+from mjcable.cables.statics import plant_statics
 from mjcable.core.geometry import poses_from_shape, resample_by_arclength
 from mjcable.core.metrics import shape_metrics
 from mjcable.core.task import PlantMismatch, Task

@@ -15,7 +15,7 @@ BMDeform has six cases of its own (Fig. 9, L = 0.50 m), far from the initial sha
 The tasks must test the planner, not the difference between the cable models: every desired
 shape (an equilibrium of the 10-point model) must also be one the 20-capsule MuJoCo chain can
 take to within MAX_MODEL_GAP_MM (mean error, poses optimised on the chain's statics,
-:func:`mjcable.experiments.oracle.chain_statics`). The two discretisations disagree by about 2 mm
+:func:`mjcable.cables.statics.chain_statics`). The two discretisations disagree by about 2 mm
 per radian of the sharpest joint bend, so the BIDeform poses keep every bend below about 0.35 rad
 (BMDeform, with its shorter segments, up to 0.43 rad; the first version of these cases bent up to
 0.72 rad and left gaps of 0.9-1.7 mm, which no planner could close on the chain).
@@ -33,9 +33,10 @@ import numpy as np
 
 from mjcable import resources
 from mjcable.cables.shape_model import ElasticaModel
+from mjcable.cables.statics import chain_statics
 from mjcable.core.geometry import resample_by_arclength, segment_angles, unit
 from mjcable.core.task import Cable, Task, task_from_dict, task_to_toml
-from mjcable.experiments.oracle import best_error, chain_statics
+from mjcable.experiments.oracle import best_error
 
 #: Desired shapes must be well inside their branch: near a fold (a snap-through) the softest
 #: mode of the cable goes to zero, mm of pose error become cm of shape error and a dynamic cable

@@ -2,7 +2,7 @@
 
 The cable is :mod:`mjcable.cables.mjchain`'s capsule chain (M capsules, M - 1 stiff, damped ball
 joints) built from the task (its ``[plant]`` mismatch included, see
-:meth:`~mjcable.cables.mjchain.ChainParams.from_task`). Task coordinates are world (x, y); the
+:meth:`~mjcable.cables.chain_params.ChainParams.from_task`). Task coordinates are world (x, y); the
 cable's axis lies in the plane z = d/2, just touching a table whose top is z = 0.
 
 Choices made here
@@ -35,7 +35,7 @@ Choices made here
   of each, measured); MuJoCo's auto-reset on bad accelerations is disabled so that a divergence
   is reported, not hidden.
 - The cable starts at rest in ``task.initial`` (laid by
-:func:`mjcable.cables.mjchain.layout_angles`)
+:func:`mjcable.cables.chain_layout.layout_angles`)
   and is not relaxed first. Task shapes are equilibria of the paper's N-point model; the chain
   holds them to micrometres only when it *is* that model (``segments = N - 1``, "paper" ends,
   any law). A finer chain is a better rod: with 20 segments it settles 1.8-11 mm from the
@@ -43,9 +43,9 @@ Choices made here
   8), so it starts moving on the first step; with other poses it can take every BIDeform and
   BMDeform desired shape to within 0.7 mm (:mod:`mjcable.experiments.taskgen` checks it).
 - Plant mismatch: ``joint_factors`` and ``natural_curvature`` of the task's ``[plant]`` act per
-  chain joint (see :meth:`~mjcable.cables.mjchain.ChainParams.from_task`). A uniform rest curvature
-  or stiffness scale changes the clamps' moments but no clamped equilibrium shape; only the scatter
-  (and dynamics, friction) changes shapes.
+  chain joint (see :meth:`~mjcable.cables.chain_params.ChainParams.from_task`). A uniform rest
+  curvature or stiffness scale changes the clamps' moments but no clamped equilibrium shape; only
+  the scatter (and dynamics, friction) changes shapes.
 - Health after every move: a non-finite state or any MuJoCo warning raises
   ``PlantFailure("diverged: ...")``; a stretch beyond ``max_strain`` raises
   ``PlantFailure("overstretched: ...")``. The capsules are rigid, so the only stretch is the gap
@@ -64,6 +64,8 @@ import mujoco
 import numpy as np
 
 from mjcable.cables import mjchain
+from mjcable.cables.chain_layout import imperfection
+from mjcable.cables.chain_params import BENDING_LAWS, END_TREATMENTS, ChainParams
 from mjcable.cables.statics import held_chain_statics
 from mjcable.core.task import Task
 from mjcable.errors import PlantFailure
@@ -100,8 +102,8 @@ class MujocoCablePlant(IdealGripperPlant):
     OPTIONS = {
         "segments": SEGMENTS,
         "timestep": TIMESTEP,
-        "bending_law": Option(str, choices=tuple(mjchain.BENDING_LAWS)),
-        "end_treatment": Option(str, choices=tuple(mjchain.END_TREATMENTS)),
+        "bending_law": Option(str, choices=tuple(BENDING_LAWS)),
+        "end_treatment": Option(str, choices=tuple(END_TREATMENTS)),
         "on_table": Option(bool),
         "friction": Option(float, 0.0),
         "max_strain": MAX_STRAIN,
@@ -126,8 +128,8 @@ class MujocoCablePlant(IdealGripperPlant):
         planar: bool = True,
     ):
         count("segments", segments)
-        choice("bending_law", bending_law, mjchain.BENDING_LAWS)
-        choice("end_treatment", end_treatment, mjchain.END_TREATMENTS)
+        choice("bending_law", bending_law, BENDING_LAWS)
+        choice("end_treatment", end_treatment, END_TREATMENTS)
         flag("on_table", on_table)
         flag("planar", planar)
         super().__init__(task, timestep=timestep, max_strain=max_strain)
@@ -138,7 +140,7 @@ class MujocoCablePlant(IdealGripperPlant):
             armature = number("armature", armature, strict=False)
         self.planar = planar
         self.on_table = on_table
-        self.params = mjchain.ChainParams.from_task(
+        self.params = ChainParams.from_task(
             task,
             segments=segments,
             bending_law=bending_law,
@@ -197,7 +199,7 @@ class MujocoCablePlant(IdealGripperPlant):
         self._set_grippers(self._drive, np.zeros((2, 3)))
         if self.planar:
             angles = np.asarray(self.handles.initial_angles) - self.params.rest_angle_array
-            d.qpos[self._ball_w] = mjchain.imperfection(self.params, angles)
+            d.qpos[self._ball_w] = imperfection(self.params, angles)
         else:
             mjchain.set_shape(m, d, self.handles)
         mujoco.mj_forward(m, d)

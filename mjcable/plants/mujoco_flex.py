@@ -41,13 +41,9 @@ import mujoco
 import numpy as np
 
 from mjcable.cables.flex_rod import (
-    EDGE_SOLIMP,
     END_TREATMENTS,
-    GHOST,
-    RodHandles,
     RodParams,
     add_rod,
-    bending_stiffness,
     imperfection,
     layout,
     rod_vertices,
@@ -70,20 +66,7 @@ from mjcable.plants.ideal_grippers import (
 )
 
 #: The rod's builders, named here too for the callers that know the plant's module.
-__all__ = [
-    "EDGE_SOLIMP",
-    "END_TREATMENTS",
-    "GHOST",
-    "MujocoFlexPlant",
-    "RodHandles",
-    "RodParams",
-    "add_rod",
-    "bending_stiffness",
-    "imperfection",
-    "layout",
-    "rod_vertices",
-    "scale_bending",
-]
+__all__ = ["MujocoFlexPlant"]
 
 
 class MujocoFlexPlant(IdealGripperPlant):

@@ -53,6 +53,7 @@ import numpy as np
 
 from mjcable import menagerie
 from mjcable.cables import mjchain
+from mjcable.cables.chain_layout import imperfection
 from mjcable.cables.shape_model import ElasticaModel
 from mjcable.cables.statics import held_chain_statics
 from mjcable.core import workspace
@@ -251,7 +252,7 @@ class MujocoIiwaPlant(Plant):
         d.ctrl[self._act] = q_arm
         if self.planar:
             angles = np.asarray(self.handles.initial_angles) - self.params.rest_angle_array
-            angles = mjchain.imperfection(self.params, angles)
+            angles = imperfection(self.params, angles)
             for name, angle in zip(self.handles.joints, angles, strict=True):
                 d.qpos[m.joint(name).qposadr[0]] = angle
         else:

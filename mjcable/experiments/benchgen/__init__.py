@@ -11,7 +11,7 @@ turns, end 2 is free; BMDeform: all six), so a planner that follows the path exi
 
 Models (``--model``): ``mass-spring``, the N-point discrete elastica the `equilibrium` planner
 also uses (:class:`~mjcable.cables.shape_model.ElasticaModel`); ``mujoco``, the statics of the
-plants' 20-capsule chain (:func:`~mjcable.experiments.oracle.chain_statics`, a 21-point elastica)
+plants' 20-capsule chain (:func:`~mjcable.cables.statics.chain_statics`, a 21-point elastica)
 observed at the task's N points evenly spaced by arc length, as the MuJoCo plants measure it.
 
 The path is rejected, and another drawn, if at any substep:

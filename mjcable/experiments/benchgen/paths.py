@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
+from mjcable.cables.statics import chain_statics
 from mjcable.core import workspace
 from mjcable.core.geometry import resample_by_arclength, segment_angles, self_intersects, unit
 from mjcable.core.shape_rules import curvature_limit
@@ -18,7 +19,7 @@ from mjcable.core.task import (
     Task,
 )
 from mjcable.errors import ConfigError, MjcableError, TaskError
-from mjcable.experiments.oracle import MAX_STRETCH_FRACTION, arclength_weights, chain_statics
+from mjcable.experiments.oracle import MAX_STRETCH_FRACTION, arclength_weights
 from mjcable.experiments.taskgen import MIN_SOFTEST_MODE
 
 MODELS = ("mass-spring", "mujoco")

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from mjcable.cables import mjchain
+from mjcable.cables.chain_params import ChainParams
 from mjcable.core.task import Task
 from mjcable.plants.iiwa import scene
 from mjcable.plants.iiwa.scene import (
@@ -147,7 +148,7 @@ def _gripper_lines(e: int, pose: Pose) -> list[str]:
     ]
 
 
-def _cable_lines(params: mjchain.ChainParams, depth: str) -> list[str]:
+def _cable_lines(params: ChainParams, depth: str) -> list[str]:
     """The chain as nested capsule bodies (indented from `depth`), straight at rest (qpos0):
     hinges about the plane normal between capsules and a pitch hinge in each end capsule (as
     :func:`mjcable.cables.mjchain.make_planar`), the tip site in the last capsule."""

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mjcable.cables import mjchain
+from mjcable.cables.chain_params import BENDING_LAWS, END_TREATMENTS
 from mjcable.errors import ConfigError
 from mjcable.plants import SEGMENTS, Option
 
@@ -18,8 +18,8 @@ OPTIONS: dict[str, Option] = {
     "on_table": Option(bool),
     "planar": Option(bool),
     "friction": Option(float, 0.0),
-    "bending_law": Option(str, choices=tuple(mjchain.BENDING_LAWS)),
-    "end_treatment": Option(str, choices=tuple(mjchain.END_TREATMENTS)),
+    "bending_law": Option(str, choices=tuple(BENDING_LAWS)),
+    "end_treatment": Option(str, choices=tuple(END_TREATMENTS)),
     "unreachable_mm": Option(float, 0.0, low_open=True),
     "unreachable_deg": Option(float, 0.0, low_open=True),
     "grace_s": Option(float, 0.0),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import mujoco
 
 from mjcable.cables import mjchain
+from mjcable.cables.chain_params import ChainParams
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.plants.iiwa.scene import CABLE_RGBA, CHAIN_FRAME, TABLE_BIT, load_scene_spec
@@ -66,12 +67,12 @@ def chain_params(
     end_treatment: str,
     on_table: bool,
     friction: float,
-) -> mjchain.ChainParams:
+) -> ChainParams:
     """The chain's parameters for `task`: gravity compensated and without contacts when it
     floats, touching the table (:data:`~mjcable.plants.iiwa.scene.TABLE_BIT`) when
     `on_table`. A task the chain cannot represent raises ConfigError."""
     try:
-        return mjchain.ChainParams.from_task(
+        return ChainParams.from_task(
             task,
             segments=segments,
             bending_law=bending_law,
@@ -85,7 +86,7 @@ def chain_params(
         raise ConfigError(str(exc)) from None
 
 
-def add_cable(spec: mujoco.MjSpec, task: Task, params: mjchain.ChainParams) -> mjchain.ChainHandles:
+def add_cable(spec: mujoco.MjSpec, task: Task, params: ChainParams) -> mjchain.ChainHandles:
     """Add the chain along the task's initial shape, rooted in arm 1's gripper and welded to
     arm 2's at their chain frames, its end capsules along the grasp angles. A shape the chain
     cannot be laid along raises PlantFailure."""

@@ -15,6 +15,7 @@ from scipy.signal import find_peaks
 
 from mjcable.cables import flex_rod as flexrod
 from mjcable.cables import mjchain
+from mjcable.cables.chain_params import ChainParams
 from mjcable.core.task import Cable
 from mjcable.validation import references as ref
 from mjcable.validation.cases.base import (
@@ -29,7 +30,7 @@ class MujocoChainModel:
     """The :mod:`mjcable.cables.mjchain` capsule chain on :data:`VALIDATION_CABLE` with M capsules.
 
     ``armature``: joint armature (kg m^2); 0 (default) validates the chain's own inertia, None
-    takes the plants' default (:attr:`mjchain.ChainParams.joint_armature`)."""
+    takes the plants' default (:attr:`ChainParams.joint_armature`)."""
 
     name = "mujoco"
 
@@ -43,7 +44,7 @@ class MujocoChainModel:
         self.stiffness_factor = float(stiffness_factor)
         self.armature = armature
 
-    def params(self, n: int, end: str, law: str, **over: Any) -> mjchain.ChainParams:
+    def params(self, n: int, end: str, law: str, **over: Any) -> ChainParams:
         c = self.cable
         factors = None
         if self.stiffness_factor != 1.0:
@@ -57,7 +58,7 @@ class MujocoChainModel:
             gravcomp=0.0,
         )
         base.update(over)
-        return mjchain.ChainParams.from_cable(c, **base)
+        return ChainParams.from_cable(c, **base)
 
     def spacing(self, n: int, end: str) -> float:
         return self.params(n, end, "continuum").joint_spacing
