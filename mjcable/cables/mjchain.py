@@ -50,7 +50,7 @@ import numpy as np
 
 from mjcable.cables.chain_layout import joint_angles, layout_angles
 from mjcable.cables.chain_params import ChainParams
-from mjcable.core.geometry import resample_by_arclength
+from mjcable.core.geometry import quat_z, resample_by_arclength
 
 __all__ = [
     "ChainHandles",
@@ -92,10 +92,6 @@ class ChainHandles:
 
 # ---------------------------------------------------------------------------------------------
 # Building
-
-
-def _quat_z(angle: float) -> np.ndarray:
-    return np.array([math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle)])
 
 
 def pose_inverse(pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -181,7 +177,7 @@ def _add_capsules(
         if k == 0:
             pos, quat = (np.zeros(3), np.array([1.0, 0, 0, 0])) if root_pose is None else root_pose
         else:
-            pos, quat = np.array([lengths[k - 1], 0.0, 0.0]), _quat_z(rest[k - 1])
+            pos, quat = np.array([lengths[k - 1], 0.0, 0.0]), quat_z(rest[k - 1])
         body = body.add_body(name=name, pos=list(pos), quat=list(quat))
         body.gravcomp = p.gravcomp
         _set_inertia(body, p.linear_density * lengths[k], lengths[k], radius)
@@ -341,7 +337,7 @@ def set_shape(
         raise ValueError(f"set_shape: expected {rest.size} joint angles, got {angles.shape}")
     for name, a, a0 in zip(handles.joints, angles, rest, strict=True):
         j = model.joint(name)
-        data.qpos[j.qposadr[0] : j.qposadr[0] + 4] = _quat_z(a - a0)
+        data.qpos[j.qposadr[0] : j.qposadr[0] + 4] = quat_z(a - a0)
         data.qvel[j.dofadr[0] : j.dofadr[0] + 3] = 0.0
 
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
-from mjcable.core.geometry import segment_angles
+from mjcable.core.geometry import segment_angles, wrap_angle_low
 from mjcable.errors import EquilibriumNotFound
 
 
@@ -289,8 +289,8 @@ class ElasticaModel:
         theta0 = segment_angles(points)
         # Put the clamp angles on the same 2*pi sheet as the measured chord angles.
         poses = np.array(poses, float)
-        poses[0, 2] = theta0[0] + _wrap(poses[0, 2] - theta0[0])
-        poses[1, 2] = theta0[-1] + _wrap(poses[1, 2] - theta0[-1])
+        poses[0, 2] = theta0[0] + wrap_angle_low(poses[0, 2] - theta0[0])
+        poses[1, 2] = theta0[-1] + wrap_angle_low(poses[1, 2] - theta0[-1])
         return self.solve(poses, theta0)
 
     def continue_to(self, eq: Equilibrium, poses: np.ndarray) -> Equilibrium:
@@ -372,7 +372,3 @@ class ElasticaModel:
 _dgesv = lapack.dgesv
 _dpotrf = lapack.dpotrf
 _EYE2 = np.eye(2)
-
-
-def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)

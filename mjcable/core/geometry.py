@@ -7,6 +7,9 @@ c_N with the cable arriving along phi2 (c_{N-1} = c_N - l_s e(phi2)).
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 
 
@@ -19,6 +22,19 @@ def unit(angle: np.ndarray | float) -> np.ndarray:
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
     """Wrap to (-pi, pi]."""
     return -((-np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def wrap_angle_low(angle: Any) -> Any:
+    """Wrap to [-pi, pi) (a float for a scalar): a tie at +-pi goes to -pi, where
+    :func:`wrap_angle` gives +pi. The planners', the oracle's and the task checks' angle
+    differences use this side (their results depend on it at a tie)."""
+    wrapped = (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+    return float(wrapped) if wrapped.ndim == 0 else wrapped
+
+
+def quat_z(angle: float) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) of a rotation by `angle` (rad) about z."""
+    return np.array([math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle)])
 
 
 def poses_from_shape(points: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mjcable.core.geometry import segment_angles, self_intersects
+from mjcable.core.geometry import segment_angles, self_intersects, wrap_angle_low
 from mjcable.errors import TaskError
 
 if TYPE_CHECKING:
@@ -118,7 +118,7 @@ def check_clamps(
     if np.linalg.norm(desired[1] - initial[1]) <= CLAMP_ATOL:
         return
     turn = start_tangent(desired) - start_tangent(initial)
-    turn = (turn + math.pi) % (2.0 * math.pi) - math.pi
+    turn = wrap_angle_low(turn)
     if abs(turn) > START_TANGENT_ATOL:
         raise TaskError(
             src,

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from mjcable.core.geometry import poses_from_shape
+from mjcable.core.geometry import poses_from_shape, wrap_angle_low
 from mjcable.core.shape_rules import (
     POSE_ATOL,
     check_clamps,
@@ -283,7 +283,7 @@ def _initial_poses(rows: Any, initial: np.ndarray, cable: Cable, src: str) -> np
                 f"({poses[end, 0]:.4f}, {poses[end, 1]:.4f}) does not hold the initial shape's "
                 f"end ({point[0]:.4f}, {point[1]:.4f})",
             )
-        turn = (poses[end, 2] - chords[end, 2] + math.pi) % (2.0 * math.pi) - math.pi
+        turn = wrap_angle_low(poses[end, 2] - chords[end, 2])
         if abs(turn) > limit:
             raise TaskError(
                 src,

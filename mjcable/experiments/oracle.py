@@ -25,7 +25,7 @@ from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
 
 # The plants' statics live with the cable models; named here too for the oracle's callers.
 from mjcable.cables.statics import plant_statics
-from mjcable.core.geometry import poses_from_shape, resample_by_arclength
+from mjcable.core.geometry import poses_from_shape, resample_by_arclength, wrap_angle_low
 from mjcable.core.metrics import shape_metrics
 from mjcable.core.task import PlantMismatch, Task
 
@@ -169,7 +169,7 @@ def best_error(task: Task, model: ElasticaModel | None = None) -> dict:
     g0 = task.grasp_poses()
     eq0 = seen.from_points(g0, task.initial)
     goal = poses_from_shape(task.desired)
-    goal[:, 2] = g0[:, 2] + (goal[:, 2] - g0[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    goal[:, 2] = g0[:, 2] + wrap_angle_low(goal[:, 2] - g0[:, 2])
     starts = [g0.copy()]
     aimed = g0.copy().ravel()
     aimed[free] = goal.ravel()[free]

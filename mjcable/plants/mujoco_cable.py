@@ -86,14 +86,6 @@ from mjcable.plants.ideal_grippers import (
 
 _MAX_BEND = math.radians(170.0)
 
-#: Marker colours for :meth:`MujocoCablePlant.render` (RGBA).
-MARKER_COLOURS = {
-    "desired": (0.1, 0.85, 0.2, 0.9),
-    "current": (0.0, 0.85, 0.95, 0.9),
-    "measured": (0.0, 0.85, 0.95, 0.9),
-}
-_OTHER_COLOURS = ((1.0, 0.3, 0.8, 0.9), (1.0, 0.9, 0.1, 0.9), (0.6, 0.4, 1.0, 0.9))
-
 
 class MujocoCablePlant(IdealGripperPlant):
     """The MuJoCo capsule chain with ideal grippers (see the module docstring)."""
@@ -349,43 +341,19 @@ class MujocoCablePlant(IdealGripperPlant):
     ) -> np.ndarray:
         """An RGB image (height, width, 3) uint8 of the scene from `camera` (default: top-down),
         with `markers` (name -> (K, 2) points in the task plane) drawn as visual-only spheres
-        joined by capsules: "desired" green, "current"/"measured" cyan, others magenta, yellow,
-        violet. Needs an OpenGL context (headless: ``MUJOCO_GL=egl`` before importing mujoco)."""
+        joined by capsules, coloured as :func:`mjcable.tools.video.add_markers` does. Needs an
+        OpenGL context (headless: ``MUJOCO_GL=egl`` before importing mujoco)."""
         key = (int(width), int(height))
         renderer = self._renderers.get(key)
         if renderer is None:
             renderer = mujoco.Renderer(self.model, height=key[1], width=key[0], max_geom=2000)
             self._renderers[key] = renderer
         renderer.update_scene(self.data, camera=camera)
-        scene = renderer.scene
-        radius = max(0.006, self.task.cable.diameter)
-        others = iter(_OTHER_COLOURS * 10)
-        for layer, (name, pts) in enumerate((markers or {}).items()):
-            pts = np.asarray(pts, dtype=float)
-            rgba = np.array(MARKER_COLOURS.get(name) or next(others), dtype=np.float32)
-            z = self.z + 0.004 + 0.002 * layer
-            p3 = np.column_stack([pts[:, 0], pts[:, 1], np.full(len(pts), z)])
-            for i, p in enumerate(p3):
-                self._add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, [radius, 0, 0], p, rgba)
-                if i:
-                    g = self._add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, [0, 0, 0], p, rgba)
-                    if g is not None:
-                        mujoco.mjv_connector(
-                            g, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.4 * radius, p3[i - 1], p
-                        )
-        return renderer.render()
+        from mjcable.tools.video import add_markers
 
-    @staticmethod
-    def _add_geom(scene: Any, kind: int, size: Any, pos: np.ndarray, rgba: np.ndarray) -> Any:
-        if scene.ngeom >= scene.maxgeom:
-            return None
-        g = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(
-            g, kind, np.asarray(size, float), np.asarray(pos, float), np.eye(3).ravel(), rgba
-        )
-        g.category = mujoco.mjtCatBit.mjCAT_DECOR
-        scene.ngeom += 1
-        return g
+        radius = max(0.006, self.task.cable.diameter)
+        add_markers(renderer.scene, markers or {}, self.z, radius=radius)
+        return renderer.render()
 
     def close(self) -> None:
         """Free the off-screen renderers (if any)."""

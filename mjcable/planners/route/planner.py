@@ -12,7 +12,7 @@ import numpy as np
 
 from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 from mjcable.core import workspace
-from mjcable.core.geometry import segment_angles
+from mjcable.core.geometry import segment_angles, wrap_angle_low
 from mjcable.core.path import generate_path
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext
@@ -218,7 +218,7 @@ class RoutePlanner(Execution):
         theta_m = segment_angles(self._measured)
         for end, k in ((0, 0), (1, -1)):
             self._offset[end] = self._poses[end, 2] - (
-                theta_m[k] + _wrap(self._poses[end, 2] - theta_m[k])
+                theta_m[k] + wrap_angle_low(self._poses[end, 2] - theta_m[k])
             )
         try:
             start = self._model_start(self._measured, self._poses)
@@ -317,10 +317,6 @@ def _check_options(
         raise ConfigError(
             f"planner option final_options: expected a table of options, got {final_options!r}"
         )
-
-
-def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
 
 
 def _check(

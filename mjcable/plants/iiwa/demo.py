@@ -16,6 +16,7 @@ import numpy as np
 
 from mjcable.cables import mjchain
 from mjcable.cables.chain_params import ChainParams
+from mjcable.core.geometry import quat_z
 from mjcable.core.task import Task
 from mjcable.plants.iiwa import scene
 from mjcable.plants.iiwa.scene import (
@@ -25,7 +26,6 @@ from mjcable.plants.iiwa.scene import (
     CHAIN_FRAME,
     GRIPPER_YAW,
     JOINTS,
-    quat_z,
     scene_xml,
 )
 from mjcable.plants.mujoco_iiwa import MujocoIiwaPlant

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from mjcable import menagerie, resources
+from mjcable.core.geometry import quat_z
 
 #: The packaged MJCF folder (our own models; the iiwa comes from the Menagerie).
 MODELS = resources.models_dir()
@@ -89,11 +90,6 @@ def load_scene_spec() -> mujoco.MjSpec:
         if body.name.split("/")[0] in ARMS:
             body.gravcomp = 1.0
     return spec
-
-
-def quat_z(angle: float) -> np.ndarray:
-    """The unit quaternion (w, x, y, z) of a rotation by `angle` (rad) about z."""
-    return np.array([math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle)])
 
 
 def tcp_rotation(phi: float) -> np.ndarray:
