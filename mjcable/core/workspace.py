@@ -33,6 +33,7 @@ figures; a pair of poses that passes them can still fail on a path that brings t
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -89,3 +90,19 @@ def poses_reachable(poses: np.ndarray, start: bool = False) -> bool:
     if not all(pose_reachable(end, poses[end], start) for end in (0, 1)):
         return False
     return float(np.linalg.norm(poses[1, :2] - poses[0, :2])) >= MIN_GRIPPER_GAP
+
+
+def check_task_inside(task: Any, plant: str) -> None:
+    """Raise a TaskError naming the first point of the task's initial or desired shape outside
+    :data:`BOX` (for a plant, named in the message, whose arms reach only the box)."""
+    from mjcable.errors import TaskError
+
+    for where, points in (("shape.initial", task.initial), ("shape.desired", task.desired)):
+        bad = first_point_outside(points)
+        if bad is not None:
+            x, y = points[bad]
+            raise TaskError(
+                task.source,
+                f"{where}[{bad}]",
+                f"point ({x:.3f}, {y:.3f}) m is outside the arms' workspace {describe()} ({plant})",
+            )

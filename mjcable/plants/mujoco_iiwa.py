@@ -59,7 +59,7 @@ from mjcable.cables.statics import held_chain_statics
 from mjcable.core import workspace
 from mjcable.core.geometry import wrap_angle
 from mjcable.core.task import Task
-from mjcable.errors import ConfigError, PlantFailure, TaskError
+from mjcable.errors import ConfigError, PlantFailure
 from mjcable.plants import checked_target
 from mjcable.plants.base import Plant
 from mjcable.plants.iiwa import physics
@@ -103,18 +103,8 @@ class MujocoIiwaPlant(Plant):
 
     @classmethod
     def check_task(cls, task: Task) -> None:
-        """Every cable point of the initial and desired shapes within the arms' workspace
-        (:data:`mjcable.core.workspace.BOX`, all of which both arms reach)."""
-        for where, points in (("shape.initial", task.initial), ("shape.desired", task.desired)):
-            bad = workspace.first_point_outside(points)
-            if bad is not None:
-                x, y = points[bad]
-                raise TaskError(
-                    task.source,
-                    f"{where}[{bad}]",
-                    f"point ({x:.3f}, {y:.3f}) m is outside the arms' workspace "
-                    f"{workspace.describe()} (mujoco-iiwa)",
-                )
+        """Every cable point of the initial and desired shapes within the arms' workspace."""
+        workspace.check_task_inside(task, "mujoco-iiwa")
 
     @classmethod
     def check_resources(cls) -> None:
