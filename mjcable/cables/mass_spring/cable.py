@@ -116,6 +116,10 @@ class MassSpringCable(KernelMixin, SteppingMixin, CGMixin, EvaluationMixin, Stat
         self._fext_il: np.ndarray | None = None  # the same, interleaved
         self._targets = np.zeros((2, self.driven.size))
         self._Tfull = np.zeros((2, N))  # driven targets at their columns
+        # the driven columns are the first kA and the last kB: slices, cheaper than fancy indexing
+        kA, kB = self._kA, self._kB
+        self._TfA, self._TfB = self._Tfull[:, :kA], self._Tfull[:, N - kB :]
+        self._tgA, self._tgB = self._targets[:, :kA], self._targets[:, kA:]
         self._Dmask = np.zeros((2, N), bool)
         self._Dmask[:, self.driven] = True
         self.time = 0.0
@@ -223,7 +227,8 @@ class MassSpringCable(KernelMixin, SteppingMixin, CGMixin, EvaluationMixin, Stat
             self._targets[:] = t
         else:
             self._targets[:] = np.array(t)[:, self._tsel]
-        self._Tfull[:, self.driven] = self._targets
+        self._TfA[:] = self._tgA
+        self._TfB[:] = self._tgB
         self._poses = poses
 
     def driven_targets(self, poses: np.ndarray) -> np.ndarray:
