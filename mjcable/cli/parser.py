@@ -176,7 +176,7 @@ def _add_checks(sub, plants: list[str], planners: list[str]) -> None:
         "what",
         nargs="*",
         default=["mass-spring", "reproduce"],
-        choices=["mass-spring", "mujoco", "planner", "reproduce", "engines", "all"],
+        choices=["mass-spring", "mujoco", "planner", "reproduce", "engines", "benchmark", "all"],
     )
 
 

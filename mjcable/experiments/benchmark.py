@@ -37,6 +37,7 @@ from mjcable.errors import ConfigError
 from mjcable.experiments.batch import Job, run_batch
 from mjcable.experiments.outputs import write_bytes_atomic, write_json_atomic, write_text_atomic
 from mjcable.perception import Perception
+from mjcable.plants import plant_options_for
 
 #: Difficulty measures kept in a task's [benchmark] table, with the axis label of their plot.
 DIFFICULTY = {
@@ -120,10 +121,10 @@ def make_jobs(
             for planner in planners:
                 for seen in perceptions or [Perception()]:
                     options = {**config, "perception": seen}
-                    if model == "mass-spring":
-                        options["plant_options"] = {
-                            k: v for k, v in options["plant_options"].items() if k != "segments"
-                        }
+                    # each plant gets the options it declares (e.g. segments: the chains only)
+                    options["plant_options"] = plant_options_for(
+                        model, config.get("plant_options", {})
+                    )
                     for mismatch, scatter, seed in plants:
                         jobs.append(
                             Job(info.path, model, planner, mismatch, options, seed, scatter)

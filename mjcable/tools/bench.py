@@ -9,7 +9,11 @@
   timed end to end (the issue's target: under 15 s on a 2-core machine);
 - engines: the same batch (every shipped task with `equilibrium` on mass-spring, 2 workers) on
   the local engine and on a private Ray instance, one after the other: wall times, their ratio,
-  and each engine's overhead per run (wall x workers minus the runs' own wall time, per run).
+  and each engine's overhead per run (wall x workers minus the runs' own wall time, per run);
+- benchmark: the published benchmark as `mjcable benchmark` runs it (every run with the oracle),
+  on the three plants with the paper's two planners - `mass-spring` on reconfig-mass-spring,
+  `mujoco` and `mujoco-iiwa` on reconfig-chain, 2 workers - on the local engine, then on Ray:
+  wall time per plant and in all, the ratio, and the overhead per run. Long (tens of minutes).
 """
 
 from __future__ import annotations
@@ -195,6 +199,82 @@ def format_engine_rows(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: (published benchmark, plants) of the `benchmark` target: each set on the plants it was made for.
+BENCHMARK_SETS = (
+    ("reconfig-mass-spring", ("mass-spring",)),
+    ("reconfig-chain", ("mujoco", "mujoco-iiwa")),
+)
+
+
+def bench_benchmark(
+    engines: tuple[str, ...] = ("local", "ray"), workers: int = 2, planners=("paper", "equilibrium")
+) -> list[dict[str, Any]]:
+    """One row per engine: the published benchmark's runs (see the module docstring) as one
+    batch with the oracle, its wall time, each plant's summed run time and the overhead per run
+    (wall x workers minus the runs' own wall time, per run)."""
+    from mjcable.experiments.batch import run_batch
+    from mjcable.experiments.benchmark import make_jobs, read_task_info
+    from mjcable.plants import check_plant_resources
+
+    for _, models in BENCHMARK_SETS:  # e.g. the arms' model on disk, before anything runs
+        for model in models:
+            check_plant_resources(model)
+    config = {"plant_options": {}}
+    jobs = []
+    for name, models in BENCHMARK_SETS:
+        infos = [
+            read_task_info(p)
+            for p in sorted((resources.benchmarks_dir() / name / "tasks").glob("*.toml"))
+        ]
+        jobs += make_jobs(infos, list(models), list(planners), config)
+    rows = []
+    for engine in engines:
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            try:
+                results = run_batch(
+                    jobs, Path(out), workers=workers, quiet=True, engine=engine, oracle=True
+                )
+            except Exception as exc:  # noqa: BLE001 - a benchmark reports, never stops
+                rows.append({"engine": engine, "error": f"{type(exc).__name__}: {exc}"})
+                continue
+            wall = time.perf_counter() - start
+        per_plant: dict[str, float] = {}
+        for job, result in zip(jobs, results, strict=True):
+            per_plant[job.model] = per_plant.get(job.model, 0.0) + result.get("wall_time_s", 0.0)
+        own = sum(per_plant.values())
+        rows.append(
+            {
+                "engine": engine,
+                "runs": len(results),
+                "succeeded": sum(1 for r in results if r.get("success")),
+                "wall_s": wall,
+                "run_time_s": per_plant,
+                "overhead_per_run_s": (wall * workers - own) / len(results),
+            }
+        )
+    return rows
+
+
+def format_benchmark_rows(rows: list[dict[str, Any]], planners=("paper", "equilibrium")) -> str:
+    sets = "; ".join(f"{name} on {', '.join(models)}" for name, models in BENCHMARK_SETS)
+    lines = [f"published benchmark ({sets}; planners {', '.join(planners)}; 2 workers, oracle)"]
+    for r in rows:
+        if "error" in r:
+            lines.append(f"  {r['engine']:<6} failed: {r['error']}")
+            continue
+        plants = ", ".join(f"{m} {t / 60:.1f} min" for m, t in r["run_time_s"].items())
+        lines.append(
+            f"  {r['engine']:<6} {r['runs']} runs ({r['succeeded']} succeeded) in "
+            f"{r['wall_s'] / 60:.1f} min wall; run time summed per plant: {plants}; overhead "
+            f"{r['overhead_per_run_s']:.2f} s per run"
+        )
+    walls = {r["engine"]: r.get("wall_s") for r in rows}
+    if walls.get("local") and walls.get("ray"):
+        lines.append(f"  ray / local wall time: {walls['ray'] / walls['local']:.3f}")
+    return "\n".join(lines) + "\n"
+
+
 def run_benchmarks(what: list[str]) -> int:
     if "all" in what:
         what = ["mass-spring", "mujoco", "planner", "reproduce", "engines"]
@@ -219,4 +299,6 @@ def run_benchmarks(what: list[str]) -> int:
         )
     if "engines" in what:
         out.write("\n" + format_engine_rows(bench_engines()))
+    if "benchmark" in what:
+        out.write("\n" + format_benchmark_rows(bench_benchmark()))
     return 0
