@@ -39,6 +39,7 @@ def test_wilson_interval_matches_hand_computed_values():
     assert wilson_interval(0, 0) == (0.0, 1.0)
 
 
+@pytest.mark.slow
 def test_benchmark_writes_one_row_per_run_and_a_report(tmp_path):
     tasks = _small_tasks(tmp_path)
     out = tmp_path / "out"

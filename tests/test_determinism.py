@@ -28,7 +28,14 @@ def _numbers(task, model):
     return json.dumps(s, sort_keys=True)
 
 
-@pytest.mark.parametrize("model", ["mass-spring", "mujoco", "mujoco-iiwa"])
+@pytest.mark.parametrize(
+    "model",
+    [
+        "mass-spring",
+        "mujoco",
+        pytest.param("mujoco-iiwa", marks=pytest.mark.slow),
+    ],
+)
 def test_every_task_twice_bit_identical(model):
     for path in find_tasks(TASKS):
         task = load_task(path)

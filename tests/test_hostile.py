@@ -182,6 +182,7 @@ def mutated_task(draw) -> bytes:
     return data
 
 
+@pytest.mark.slow
 @settings(
     max_examples=1500,
     deadline=None,

@@ -147,6 +147,7 @@ def test_law_verdict_and_order_fit():
 # The command
 
 
+@pytest.mark.slow
 def test_quick_validate_writes_the_report(tmp_path):
     code = run_validation(tmp_path, quick=True)
     assert code == 0
