@@ -13,6 +13,9 @@ from mjcable.core.task import task_from_dict
 REPO = Path(__file__).resolve().parents[1]
 TASKS = REPO / "tasks"
 SHARED_MENAGERIE = REPO.parent / "shared" / "menagerie"
+#: The quasi-static test plant (tests/qs_plant.py) as a plugin name (mjcable.plugins): tests run
+#: it by this name without registering it in mjcable.plants.PLANTS.
+QUASI_STATIC = "qs_plant:QuasiStaticPlant"
 
 # The arm tests load the KUKA iiwa 14 from the shared Menagerie copy when there is one (CI and
 # these machines cannot clone the Menagerie); off-screen rendering uses Mesa's EGL on the CPU.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import shutil
@@ -41,8 +42,35 @@ def _cli(*args, **kw):
     )
 
 
+def _csv_rows(out) -> list[dict]:
+    """results.csv as dicts, the wall-time column dropped."""
+    with open(out / "results.csv", newline="") as handle:
+        return [
+            {k: v for k, v in row.items() if k != "wall_time_s"} for row in csv.DictReader(handle)
+        ]
+
+
+def _markdown_tables(text: str) -> list[list[list[str]]]:
+    """Every Markdown table in `text`: its rows (header first, the |---| rule dropped) as lists
+    of stripped cell texts."""
+    tables, rows = [], []
+    for line in [*text.splitlines(), ""]:
+        if line.startswith("|"):
+            cells = [cell.strip() for cell in line.strip()[1:-1].split("|")]
+            if not all(cell and set(cell) <= set("-:") for cell in cells):
+                rows.append(cells)
+        elif rows:
+            tables.append(rows)
+            rows = []
+    return tables
+
+
+TASK_NAMES = ["uideform-tc1", "bideform-tc1", "uideform-tc5", "bideform-tc5"]
+
+
+@pytest.mark.slow
 def test_kill_and_resume_equals_an_uninterrupted_batch(tmp_path):
-    tasks = _tasks(tmp_path, ["uideform-tc1", "bideform-tc1", "uideform-tc5", "bideform-tc5"])
+    tasks = _tasks(tmp_path, TASK_NAMES)
     common = [
         "reproduce",
         "--tasks",
@@ -79,9 +107,36 @@ def test_kill_and_resume_equals_an_uninterrupted_batch(tmp_path):
     a = json.loads((killed / "results.json").read_text())
     b = json.loads((clean / "results.json").read_text())
     assert [_numbers(r) for r in a] == [_numbers(r) for r in b]
-    assert (killed / "report.md").read_text().count("|") == (clean / "report.md").read_text().count(
-        "|"
-    )
+    assert sorted(r["task"] for r in b) == sorted(TASK_NAMES)
+
+    # results.csv: the same rows, value for value (timing aside), and they are results.json's.
+    rows_a, rows_b = _csv_rows(killed), _csv_rows(clean)
+    assert rows_a == rows_b and len(rows_b) == 4
+    for row, r in zip(rows_b, b, strict=True):
+        assert (row["task"], row["model"], row["planner"]) == (
+            r["task"],
+            "mass-spring",
+            "equilibrium",
+        )
+        assert row["success"] == str(r["success"])
+        for key in ("e_max_mm", "e_mean_mm", "e_std_mm", "sim_time_s"):
+            assert float(row[key]) == r[key], key
+
+    # report.md: every table the same cell for cell, and Table 2 shows the runs' own numbers.
+    tables_a = _markdown_tables((killed / "report.md").read_text())
+    tables_b = _markdown_tables((clean / "report.md").read_text())
+    assert tables_a == tables_b
+    table2 = next(t for t in tables_b if t[0][:3] == ["TC", "UI e_max", "UI e_mean"])
+    header, body = table2[0], {row[0]: dict(zip(table2[0], row, strict=True)) for row in table2[1:]}
+    assert len(header) == 10 and sorted(body) == ["TC1", "TC5"]
+    for r in b:
+        tc = "TC" + r["task"].rsplit("tc", 1)[1]
+        side = "UI" if r["task"].startswith("uideform") else "BI"
+        cells = body[tc]
+        for metric in ("e_max", "e_mean", "e_std"):
+            ours = float(cells[f"{side} {metric}"].split()[0])  # "1.23 (2.1)": ours (paper)
+            assert abs(ours - r[f"{metric}_mm"]) <= 0.005 + 1e-12, (tc, side, metric)
+        assert cells[f"{side} ok"] == ("yes" if r["success"] else "**no**")
 
 
 def test_a_crashing_job_does_not_stop_the_others(tmp_path):
@@ -98,6 +153,7 @@ def test_a_crashing_job_does_not_stop_the_others(tmp_path):
     assert load_done(tmp_path / "out", changed) is None
 
 
+@pytest.mark.slow
 def test_reproduce_writes_the_report(tmp_path):
     tasks = _tasks(tmp_path, ["uideform-tc2", "bideform-tc2"])
     proc = _cli("reproduce", "--tasks", str(tasks), "--out", str(tmp_path / "r"), "--jobs", "2")

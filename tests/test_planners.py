@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import TASKS
+from conftest import QUASI_STATIC, TASKS
 from scipy.optimize import lsq_linear
 
-from mjcable import plants
 from mjcable.cables.statics import plant_statics
 from mjcable.core.geometry import poses_from_shape
 from mjcable.core.task import PlantMismatch, load_task
@@ -15,8 +14,6 @@ from mjcable.experiments.oracle import best_error
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.planners.boxls import box_lsq
 from mjcable.runner import RunConfig, run_task
-
-plants.PLANTS.setdefault("quasi-static", "qs_plant:QuasiStaticPlant")
 
 
 def test_box_lsq_matches_scipy(rng):
@@ -62,7 +59,7 @@ def _run(name, planner, mismatch=None):
     task = load_task(TASKS / f"{name}.toml")
     if mismatch is not None:
         task = task.with_plant(mismatch)
-    return run_task(task, RunConfig(model="quasi-static", planner=planner)).summary
+    return run_task(task, RunConfig(model=QUASI_STATIC, planner=planner)).summary
 
 
 @pytest.mark.parametrize("name", ["bideform-tc1", "bideform-tc2", "bmdeform-tc2"])

@@ -58,12 +58,24 @@ def test_chain_of_n_minus_1_capsules_is_the_planners_model():
 
 
 def test_chain_statics_carries_the_plants_scatter():
+    """The oracle's model of the 20-capsule chain: 21 points L/20 apart; joint weights in the
+    ratio of the chain's joint stiffnesses, 3 EI / l_j times the factor 1 + U(-0.3, 0.3) drawn
+    for each of the 19 joints from the seed (the [plant] table's definition), so, normalised to
+    mean 1, f_j / mean(f); rest angle: the N-point model's 0.03 rad per l_s is a curvature
+    0.03 / l_s, so L/20 of cable bends 0.03 / l_s * L/20. All from numpy and the task's
+    numbers, not from PlantMismatch or ChainParams."""
     mismatch = PlantMismatch(stiffness_scatter=0.3, natural_curvature=0.03, seed=0)
     task = load_task(TASKS / "bideform-tc1.toml").with_plant(mismatch)
     nominal = chain_statics(load_task(TASKS / "bideform-tc1.toml"))
     scattered = chain_statics(task)
-    assert np.ptp(nominal.k) == 0.0 and np.ptp(scattered.k) > 0.1
-    assert np.allclose(scattered.gamma0, 0.03 / task.cable.segment_length * task.cable.length / 20)
+    length = task.cable.length
+    for model in (nominal, scattered):
+        assert model.n == 21 and model.l_s == pytest.approx(length / 20, rel=1e-15)
+    assert np.allclose(nominal.k, 1.0, rtol=0, atol=1e-15) and not np.any(nominal.gamma0)
+    factors = 1.0 + np.random.default_rng(0).uniform(-0.3, 0.3, size=19)
+    assert np.allclose(scattered.k, factors / factors.mean(), rtol=1e-12, atol=0)
+    assert np.ptp(scattered.k) > 0.1  # a real scatter, not a near-uniform draw
+    assert np.allclose(scattered.gamma0, 0.03 / task.cable.segment_length * length / 20)
 
 
 def test_shipped_tasks_are_what_taskgen_makes():

@@ -12,7 +12,6 @@ import pytest
 from conftest import task_dict
 from qs_plant import QuasiStaticPlant
 
-from mjcable import plants
 from mjcable.cables.shape_model import ElasticaModel
 from mjcable.core import workspace
 from mjcable.core.geometry import poses_from_shape, segment_angles
@@ -20,9 +19,6 @@ from mjcable.core.task import task_from_dict
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext, make_planner
 from mjcable.runner import RunConfig, run_task
-
-plants.PLANTS.setdefault("quasi-static", "qs_plant:QuasiStaticPlant")
-plants.PLANTS.setdefault("kicked-quasi-static", "test_route:KickedPlant")
 
 N = 10
 
@@ -262,7 +258,7 @@ def test_route_replans_when_the_cable_leaves_the_planned_branch():
         [[[0.1, 0.08, 0.15], [0.58, 0.08, -0.15]]],
     )
     assert task.initial[:, 1].min() < -0.1  # it starts buckled down
-    summary = run_task(task, RunConfig(model="kicked-quasi-static", planner="route")).summary
+    summary = run_task(task, RunConfig(model=f"{__name__}:KickedPlant", planner="route")).summary
     assert summary["route_replans"] >= 1
     assert summary["success"], summary["reason"]
     assert summary["e_mean_mm"] <= 0.5

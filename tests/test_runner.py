@@ -3,26 +3,24 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
-from conftest import TASKS
+from conftest import QUASI_STATIC, TASKS
+from qs_plant import QuasiStaticPlant
 
-from mjcable import planners, plants
-from mjcable.core.metrics import shape_metrics
 from mjcable.core.task import load_task
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.planners.base import Planner
 from mjcable.runner import RunConfig, run_task
 
-plants.PLANTS.setdefault("quasi-static", "qs_plant:QuasiStaticPlant")
-plants.PLANTS.setdefault("nan-plant", "test_runner:NanPlant")
-plants.PLANTS.setdefault("breaking-plant", "test_runner:BreakingPlant")
-plants.PLANTS.setdefault("jumping-plant", "test_runner:JumpingPlant")
-planners.PLANNERS.setdefault("nan-planner", "test_runner:NanPlanner")
-planners.PLANNERS.setdefault("greedy-planner", "test_runner:GreedyPlanner")
-
-from qs_plant import QuasiStaticPlant  # noqa: E402
+# The test plants and planners below, named as module:Class (mjcable.plugins): nothing is
+# registered in mjcable.plants.PLANTS or mjcable.planners.PLANNERS.
+NAN_PLANT, JUMPING_PLANT, BREAKING_PLANT = (
+    f"{__name__}:{cls}" for cls in ("NanPlant", "JumpingPlant", "BreakingPlant")
+)
+NAN_PLANNER, GREEDY_PLANNER = (f"{__name__}:{cls}" for cls in ("NanPlanner", "GreedyPlanner"))
 
 
 class NanPlant(QuasiStaticPlant):
@@ -69,11 +67,27 @@ def task():
 
 
 def test_a_successful_run_reports_the_final_metrics(task):
-    result = run_task(task, RunConfig(model="quasi-static"))
+    result = run_task(task, RunConfig(model=QUASI_STATIC))
     s = result.summary
     assert s["success"] and s["reason"] is None
     assert s["stages"] == len(result.profiles) == s["stages_completed"]
-    assert s["e_mean_mm"] == shape_metrics(result.final_shape, task.desired)["e_mean_mm"]
+    # The final shape is the one the plant holds at the final poses: both ends in the grippers.
+    final, poses = np.asarray(s["final_shape"]), np.asarray(s["final_poses"])
+    assert np.array_equal(final, result.final_shape) and final.shape == task.desired.shape
+    assert np.allclose(final[[0, -1]], poses[:, :2], rtol=0, atol=1e-6)
+    # Eqs. 8-10 worked out point by point from that shape (mjcable.core.metrics not used).
+    pairs = list(zip(final.tolist(), task.desired.tolist(), strict=True))
+    d = [math.hypot(c[0] - t[0], c[1] - t[1]) for c, t in pairs]
+    mean = sum(d) / len(d)
+    std = math.sqrt(sum((x - mean) ** 2 for x in d) / len(d))
+    coord = max(abs(c[i] - t[i]) for c, t in pairs for i in (0, 1))
+    assert mean > 0.0  # not a vacuous comparison of zeros
+    assert s["e_mean_mm"] == pytest.approx(1e3 * mean, rel=1e-9)
+    assert s["e_std_mm"] == pytest.approx(1e3 * std, rel=1e-9)
+    assert s["e_max_euclid_mm"] == pytest.approx(1e3 * max(d), rel=1e-9)
+    assert s["e_max_mm"] == pytest.approx(1e3 * coord, rel=1e-9)
+    assert s["point_errors_mm"] == pytest.approx([1e3 * x for x in d], rel=1e-9)
+    assert 1e3 * mean <= 1.0 and 1e3 * max(d) <= 5.0  # so success is right
     assert s["sim_time_s"] >= 0.5 + 1.0  # initial settle + settle phase
     assert result.log.t and result.log.t == sorted(result.log.t)
     json.dumps(s)  # plain data
@@ -82,14 +96,14 @@ def test_a_successful_run_reports_the_final_metrics(task):
 @pytest.mark.parametrize(
     ("model", "planner", "config", "reason"),
     [
-        ("nan-plant", "equilibrium", {}, "diverged"),
-        ("jumping-plant", "equilibrium", {}, "diverged: a cable point moved at"),
-        ("breaking-plant", "equilibrium", {}, "unreachable"),
-        ("quasi-static", "nan-planner", {}, "planner returned invalid poses"),
-        ("quasi-static", "greedy-planner", {}, "broke the velocity bound"),
-        ("quasi-static", "equilibrium", {"max_sim_s": 1.0}, "time limit"),
-        ("quasi-static", "equilibrium", {"max_wall_s": 1e-6}, "time limit"),
-        ("quasi-static", "equilibrium", {"stage_timeout_s": 0.05}, "did not converge"),
+        (NAN_PLANT, "equilibrium", {}, "diverged"),
+        (JUMPING_PLANT, "equilibrium", {}, "diverged: a cable point moved at"),
+        (BREAKING_PLANT, "equilibrium", {}, "unreachable"),
+        (QUASI_STATIC, NAN_PLANNER, {}, "planner returned invalid poses"),
+        (QUASI_STATIC, GREEDY_PLANNER, {}, "broke the velocity bound"),
+        (QUASI_STATIC, "equilibrium", {"max_sim_s": 1.0}, "time limit"),
+        (QUASI_STATIC, "equilibrium", {"max_wall_s": 1e-6}, "time limit"),
+        (QUASI_STATIC, "equilibrium", {"stage_timeout_s": 0.05}, "did not converge"),
     ],
 )
 def test_failures_end_the_run_with_a_reason(task, model, planner, config, reason):
@@ -100,10 +114,10 @@ def test_failures_end_the_run_with_a_reason(task, model, planner, config, reason
 
 def test_bad_configuration_is_a_config_error(task):
     with pytest.raises(ConfigError, match="--dt"):
-        run_task(task, RunConfig(model="quasi-static", dt=-1.0))
+        run_task(task, RunConfig(model=QUASI_STATIC, dt=-1.0))
     with pytest.raises(ConfigError, match="--eta"):
-        run_task(task, RunConfig(model="quasi-static", eta=(1.0,)))
+        run_task(task, RunConfig(model=QUASI_STATIC, eta=(1.0,)))
     with pytest.raises(ConfigError, match="--model"):
         run_task(task, RunConfig(model="no-such-model"))
     with pytest.raises(ConfigError, match="--planner"):
-        run_task(task, RunConfig(model="quasi-static", planner="no-such-planner"))
+        run_task(task, RunConfig(model=QUASI_STATIC, planner="no-such-planner"))

@@ -19,15 +19,38 @@ def _bent():
 
 
 def test_equilibrium_is_stationary_and_inextensible():
+    """Checked from the definitions, not with the model's own residual: the points are the
+    chain of the angles theta; theta_0 and theta_{N-2} are the clamp angles; the energy
+    gradient dE/du (E = 1/2 sum (theta_j - theta_{j-1})^2, u = theta_1..theta_{N-3}) lies in
+    the span of the end-point constraint's gradients (Lagrange), and the Hessian of the
+    Lagrangian is positive definite on the feasible directions (a stable minimum)."""
     model, eq = _bent()
-    assert eq.stable
+    theta = eq.theta
     gaps = np.linalg.norm(np.diff(eq.points, axis=0), axis=1)
     assert np.allclose(gaps, LS, rtol=0, atol=1e-12)
     assert np.allclose(eq.points[0], [0, 0]) and np.allclose(eq.points[-1], [0.55, 0.1], atol=1e-9)
-    # Constrained stationarity: a feasible perturbation changes the energy at second order only.
-    # Check the KKT residual directly.
-    f, _ = model._residual(eq.theta, eq.mu, eq.poses)
-    assert np.abs(f).max() < 1e-10
+    chained = np.vstack([[0.0, 0.0], np.cumsum(LS * np.c_[np.cos(theta), np.sin(theta)], axis=0)])
+    assert np.allclose(eq.points, chained, rtol=0, atol=1e-14)
+    assert theta[0] == pytest.approx(0.3, abs=1e-15) and theta[-1] == pytest.approx(-0.2, abs=1e-15)
+    # dE/dtheta_i = (theta_i - theta_{i-1}) - (theta_{i+1} - theta_i), the free entries only.
+    bend = np.diff(theta)
+    grad = np.zeros(N - 1)
+    grad[1:] += bend
+    grad[:-1] -= bend
+    grad = grad[1:-1]
+    # The end point c_N = c_1 + l_s sum e(theta_i): d c_N / d theta_i = l_s (-sin, cos).
+    free = theta[1:-1]
+    a = LS * np.vstack([-np.sin(free), np.cos(free)])  # (2, N-3)
+    mu = np.linalg.lstsq(a.T, -grad, rcond=None)[0]
+    assert np.abs(grad).max() > 0.1  # a bent cable: the clamps do push on it
+    assert np.abs(grad + a.T @ mu).max() < 1e-10  # stationary under the constraint
+    assert np.allclose(eq.mu, mu, rtol=1e-8, atol=0)  # the gripper force it reports
+    # Hessian of E + mu . h in u: the bending tridiagonal plus the constraint's curvature.
+    hess = 2.0 * np.eye(N - 3) - np.eye(N - 3, k=1) - np.eye(N - 3, k=-1)
+    hess -= np.diag(LS * (mu[0] * np.cos(free) + mu[1] * np.sin(free)))
+    basis = np.linalg.qr(a.T, mode="complete")[0][:, 2:]  # the feasible directions
+    assert np.linalg.eigvalsh(basis.T @ hess @ basis).min() > 0.1
+    assert eq.stable
 
 
 def test_jacobian_matches_finite_differences():
