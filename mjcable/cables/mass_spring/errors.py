@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from mjcable.errors import MjcableError
 
-class SolveFailure(ArithmeticError):
+
+class SolveFailure(MjcableError, ArithmeticError):
     """A linear or nonlinear solve did not succeed (CG breakdown or no convergence, singular
     matrix, Newton stall). The message is one line; ``iterations`` and ``residual`` say how far it
     got (None where meaningless)."""
