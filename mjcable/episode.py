@@ -310,7 +310,7 @@ class Episode:
             "sim_time_s": float(plant.time),
             "wall_time_s": time.perf_counter() - self.wall0,
             "expect_unreachable": task.expect_unreachable,
-            "plant_mismatch": asdict(task.plant),
+            "plant_mismatch": asdict(task.mismatch),
             "point_errors_mm": (point_errors(final, task.desired) * 1e3).tolist(),
             "final_shape": final.tolist(),
             "final_poses": self.commanded.tolist(),

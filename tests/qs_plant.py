@@ -18,8 +18,8 @@ class QuasiStaticPlant(Plant):
         self.model = ElasticaModel(
             n,
             task.cable.segment_length,
-            task.plant.joint_factors(n - 2),
-            np.full(n - 2, task.plant.natural_curvature),
+            task.mismatch.joint_factors(n - 2),
+            np.full(n - 2, task.mismatch.natural_curvature),
         )
         self.g = task.grasp_poses()
         self.eq = self.model.solve_from_points(self.g, task.initial)

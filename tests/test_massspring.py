@@ -472,7 +472,7 @@ def test_plant_is_deterministic_and_applies_mismatch():
     mismatch = {"bending_scale": 1.5, "natural_curvature": 0.05, "stiffness_scatter": 0.2}
     task = make_task(plant={**mismatch, "seed": 3})
     a, b = MassSpringPlant(task), MassSpringPlant(task)
-    factors = task.plant.joint_factors(N - 2)
+    factors = task.mismatch.joint_factors(N - 2)
     assert np.allclose(a.model.joint_stiffness[1:-1], K_B * factors)
     assert np.allclose(a.model.rest_angles[1:-1], 0.05)
     target = a.poses() + np.array([[0, 0, 0], [-0.02, 0.01, 0.2]])

@@ -163,9 +163,9 @@ def test_chain_params_validation_and_mapping():
         {"bending_scale": 2.0, "stiffness_scatter": 0.2, "natural_curvature": 0.05, "seed": 3},
     )
     q = ChainParams.from_task(task, segments=20)
-    np.testing.assert_allclose(q.joint_factors, task.plant.joint_factors(19))
+    np.testing.assert_allclose(q.joint_factors, task.mismatch.joint_factors(19))
     np.testing.assert_allclose(q.rest_angle_array, 0.05 / L_S * (L / 20))
-    np.testing.assert_allclose(q.joint_stiffness, ei / (L / 20) * task.plant.joint_factors(19))
+    np.testing.assert_allclose(q.joint_stiffness, ei / (L / 20) * task.mismatch.joint_factors(19))
 
 
 def _cantilever(params: ChainParams, torque: float, seconds: float):

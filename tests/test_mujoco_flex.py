@@ -144,9 +144,9 @@ def test_options_and_mismatch(task):
     with pytest.raises(ConfigError, match="end_treatment"):
         make_plant("mujoco-flex", task, end_treatment="grasp")
     with pytest.raises(TaskError, match="natural_curvature"):
-        F.MujocoFlexPlant(task.with_plant(PlantMismatch(natural_curvature=0.03)))
+        F.MujocoFlexPlant(task.with_mismatch(PlantMismatch(natural_curvature=0.03)))
     nominal = flex_rod.bending_stiffness(F.MujocoFlexPlant(task).model).copy()
-    scaled = F.MujocoFlexPlant(task.with_plant(PlantMismatch(bending_scale=1.5)))
+    scaled = F.MujocoFlexPlant(task.with_mismatch(PlantMismatch(bending_scale=1.5)))
     np.testing.assert_allclose(flex_rod.bending_stiffness(scaled.model), 1.5 * nominal, rtol=1e-12)
     assert nominal.size == scaled.params.bending_vertices == 21
 

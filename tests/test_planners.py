@@ -58,7 +58,7 @@ def test_paper_planner_puts_the_grippers_at_the_profile_ends():
 def _run(name, planner, mismatch=None):
     task = load_task(TASKS / f"{name}.toml")
     if mismatch is not None:
-        task = task.with_plant(mismatch)
+        task = task.with_mismatch(mismatch)
     return run_task(task, RunConfig(model=QUASI_STATIC, planner=planner)).summary
 
 
@@ -74,7 +74,7 @@ def test_equilibrium_planner_closes_the_loop_on_a_mismatched_cable():
     the planner must come within 10 % of the best any pose could give (an oracle on the plant's
     own statics), with no knowledge of the scatter."""
     mismatch = PlantMismatch(1.5, 0.03, 0.3, 0)
-    task = load_task(TASKS / "bideform-tc2.toml").with_plant(mismatch)
+    task = load_task(TASKS / "bideform-tc2.toml").with_mismatch(mismatch)
     oracle = best_error(task, plant_statics(task))
     s = _run("bideform-tc2", "equilibrium", mismatch)
     assert s["e_mean_mm"] <= 1.1 * oracle["e_mean_mm"] + 0.05

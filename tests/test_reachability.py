@@ -65,7 +65,7 @@ def test_chain_statics_carries_the_plants_scatter():
     0.03 / l_s, so L/20 of cable bends 0.03 / l_s * L/20. All from numpy and the task's
     numbers, not from PlantMismatch or ChainParams."""
     mismatch = PlantMismatch(stiffness_scatter=0.3, natural_curvature=0.03, seed=0)
-    task = load_task(TASKS / "bideform-tc1.toml").with_plant(mismatch)
+    task = load_task(TASKS / "bideform-tc1.toml").with_mismatch(mismatch)
     nominal = chain_statics(load_task(TASKS / "bideform-tc1.toml"))
     scattered = chain_statics(task)
     length = task.cable.length
@@ -136,7 +136,7 @@ def test_error_bounds_come_from_the_plants_own_statics():
     chain = error_bounds(task, make_plant("mujoco", task).statics())["oracle_best"]
     assert 0.1 < chain["e_mean_mm"] < 0.7  # a gap, within taskgen's bound
     assert len(chain["shape"]) == task.cable.points  # observed at the task's N points
-    mismatched = task.with_plant(PlantMismatch(stiffness_scatter=0.3, seed=0))
+    mismatched = task.with_mismatch(PlantMismatch(stiffness_scatter=0.3, seed=0))
     scattered = error_bounds(mismatched, make_plant("mass-spring", mismatched).statics())
     assert scattered["oracle_best"]["e_mean_mm"] > 0.3
     # An unreachable task gets the planner-model bound as well.

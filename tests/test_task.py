@@ -265,9 +265,9 @@ def test_plant_table_is_read():
         ),
         "x.toml",
     )
-    f = task.plant.joint_factors(8)
+    f = task.mismatch.joint_factors(8)
     assert np.all((f >= 1.5 * 0.7) & (f <= 1.5 * 1.3)) and np.ptp(f) > 0
-    assert np.array_equal(f, task.plant.joint_factors(8))  # seeded
+    assert np.array_equal(f, task.mismatch.joint_factors(8))  # seeded
 
 
 # --- shapes from a cable finer than N points ------------------------------------------------

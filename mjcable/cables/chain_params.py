@@ -167,14 +167,14 @@ class ChainParams:
     def from_task(cls, task: Any, **overrides: Any) -> ChainParams:
         """:meth:`from_cable` plus the task's ``[plant]`` mismatch mapped onto the chain's joints.
 
-        * ``joint_factors`` = ``task.plant.joint_factors(M - 1)`` (bending_scale times a
+        * ``joint_factors`` = ``task.mismatch.joint_factors(M - 1)`` (bending_scale times a
           per-joint scatter drawn from the task's seed, one draw per chain joint);
         * ``natural_curvature`` is the rest angle per joint of the task's N-point model, i.e. a
           rest curvature kappa0 = natural_curvature / l_s; each chain joint gets
           kappa0 * l_j, the same curvature.
         """
         params = cls.from_cable(task.cable, **overrides)
-        plant = task.plant
+        plant = task.mismatch
         changes: dict[str, Any] = {}
         if "joint_factors" not in overrides and not (
             plant.bending_scale == 1.0 and plant.stiffness_scatter == 0.0

@@ -141,7 +141,7 @@ class RodParams:
         """:meth:`from_cable` plus the task's ``[plant]`` mismatch (see the module docstring);
         a nonzero natural curvature raises TaskError."""
         params = cls.from_cable(task.cable, **overrides)
-        plant = task.plant
+        plant = task.mismatch
         if plant.natural_curvature != 0.0:
             raise TaskError(
                 task.source,

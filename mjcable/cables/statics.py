@@ -20,8 +20,8 @@ def plant_statics(task: Task) -> ElasticaModel:
     return ElasticaModel(
         n,
         task.cable.segment_length,
-        task.plant.joint_factors(n - 2),
-        np.full(n - 2, task.plant.natural_curvature),
+        task.mismatch.joint_factors(n - 2),
+        np.full(n - 2, task.mismatch.natural_curvature),
     )
 
 

@@ -98,7 +98,7 @@ def cmd_run(args) -> int:
     _check_mismatch_seed(args)
     task = _load_task(args.task)
     if args.mismatch:
-        task = task.with_plant(_mismatch(args))
+        task = task.with_mismatch(_mismatch(args))
     overrides = _config_overrides(args)
     _check_plugins([args.model], [args.planner])
     check_options_for_plants([args.model], overrides["plant_options"])

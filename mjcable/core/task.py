@@ -138,7 +138,8 @@ class Task:
     cable: Cable
     initial: np.ndarray = field(repr=False)  # (N, 2)
     desired: np.ndarray = field(repr=False)  # (N, 2)
-    plant: PlantMismatch = PlantMismatch()
+    #: How the simulated cable differs from what a planner assumes (the file's `[plant]` table).
+    mismatch: PlantMismatch = PlantMismatch()
     #: True for tasks shipped to show a setup's limits (UIDeform TC2/4/6): the desired shape
     #: breaks the setup's clamp, so the run is expected to fail and report the best error.
     expect_unreachable: bool = False
@@ -161,8 +162,8 @@ class Task:
             return self.initial_poses.copy()
         return poses_from_shape(self.initial)
 
-    def with_plant(self, plant: PlantMismatch) -> Task:
-        return replace(self, plant=plant)
+    def with_mismatch(self, mismatch: PlantMismatch) -> Task:
+        return replace(self, mismatch=mismatch)
 
 
 def task_from_dict(data: dict, source: str = "<task>") -> Task:
@@ -224,8 +225,8 @@ def task_to_toml(task: Task) -> str:
         f"damping = {c.damping!r}",
         f"linear_density = {c.linear_density!r}",
     ]
-    if not task.plant.is_nominal:
-        p = task.plant
+    if not task.mismatch.is_nominal:
+        p = task.mismatch
         lines += [
             "",
             "[plant]",

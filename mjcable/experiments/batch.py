@@ -97,7 +97,7 @@ def compute_job(
     try:
         task = load_task_text(task_text, job.task_path)
         if job.mismatch:
-            task = task.with_plant(mismatch_with_seed(job.mismatch_seed, job.mismatch_scatter))
+            task = task.with_mismatch(mismatch_with_seed(job.mismatch_seed, job.mismatch_scatter))
         config = RunConfig(model=job.model, planner=job.planner, **job.config)
         result = execute(task, config, oracle=oracle)
         summary = result.summary

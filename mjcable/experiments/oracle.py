@@ -126,7 +126,7 @@ def error_bounds(task: Task, statics: ElasticaModel | None) -> dict:
     wanted = {}
     if task.expect_unreachable:
         wanted["best_reachable"] = None
-    if statics is not None and (not task.plant.is_nominal or statics.n != task.cable.points):
+    if statics is not None and (not task.mismatch.is_nominal or statics.n != task.cable.points):
         wanted["oracle_best"] = statics
     for key, model in wanted.items():
         try:
@@ -141,7 +141,7 @@ def oracle_over_seeds(task: Task, mismatch: PlantMismatch, seeds) -> np.ndarray:
     `seeds`: how much the one stiffness draw a run uses decides what is reachable at all."""
     values = []
     for seed in seeds:
-        drawn = task.with_plant(replace(mismatch, seed=int(seed)))
+        drawn = task.with_mismatch(replace(mismatch, seed=int(seed)))
         values.append(best_error(drawn, plant_statics(drawn))["e_mean_mm"])
     return np.array(values)
 

@@ -62,7 +62,7 @@ def judge(summary: dict[str, Any], task: Task) -> None:
     """Apply the verdict rule of the module docstring to a run's summary (in place)."""
     summary["success_rule"] = "absolute"
     oracle = (summary.get("oracle_best") or {}).get("e_mean_mm")
-    if task.plant.is_nominal or not isinstance(oracle, float) or not math.isfinite(oracle):
+    if task.mismatch.is_nominal or not isinstance(oracle, float) or not math.isfinite(oracle):
         return
     summary["success_rule"] = f"oracle + {ORACLE_MARGIN_MM:g} mm"
     reason = summary.get("reason")

@@ -14,7 +14,7 @@ Choices made here
   current one by about 2 pi does not whirl the gripper round. After the move the commanded poses
   are exactly ``target``.
 - Plant mismatch (the task's ``[plant]``): per-joint stiffness factors
-  ``task.plant.joint_factors(N - 2)`` multiply k_b; ``natural_curvature`` is the rest angle of
+  ``task.mismatch.joint_factors(N - 2)`` multiply k_b; ``natural_curvature`` is the rest angle of
   every joint. The clamp springs of ``clamp="corrected"`` take the adjacent joint's factor and
   half the rest angle (see :mod:`mjcable.cables.mass_spring`).
 - The cable starts at rest at ``task.initial``, held at ``task.grasp_poses()`` (the end chords'
@@ -100,8 +100,8 @@ class MassSpringPlant(Plant):
             clamp=clamp,
             solver=solver,
             h=self.h,
-            joint_factors=task.plant.joint_factors(n - 2),
-            rest_angle=task.plant.natural_curvature,
+            joint_factors=task.mismatch.joint_factors(n - 2),
+            rest_angle=task.mismatch.natural_curvature,
         )
         self._poses = task.grasp_poses()
         self.model.set_state(task.initial, None, self._poses)
