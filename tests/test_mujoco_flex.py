@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from mjcable.cables import flex_rod
+from mjcable.core.geometry import poses_from_shape
 from mjcable.core.task import PlantMismatch, load_task
 from mjcable.errors import ConfigError, TaskError
 from mjcable.plants import make_plant
@@ -20,6 +21,7 @@ from mjcable.validation import cases as C
 from mjcable.validation import references as ref
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
+REPO_BENCHMARK = TASKS.parent / "benchmarks" / "reconfig-chain" / "tasks"
 
 
 @pytest.fixture(scope="module")
@@ -184,3 +186,14 @@ def test_a_straight_rod_pushed_together_buckles_to_its_left():
     bow = plant.vertices()[:, 1] - start[0, 1]
     assert bow.max() > 0.04 and bow.min() > -1e-9
     assert plant.diagnostics()["max_strain"] < 1e-3
+
+
+def test_the_rod_is_held_at_the_tasks_grasp_poses():
+    # A task made on the chain gives its grasp angles (its end chords differ from them).
+    path = sorted(REPO_BENCHMARK.glob("bench-bmdeform-c-to-s-*.toml"))[0]
+    task = load_task(path)
+    assert task.initial_poses is not None
+    chords = poses_from_shape(task.initial)
+    assert np.abs(chords[:, 2] - task.initial_poses[:, 2]).max() > 0.01
+    plant = make_plant("mujoco-flex", task)
+    np.testing.assert_allclose(plant.poses(), task.initial_poses, atol=1e-9)

@@ -49,7 +49,7 @@ from mjcable.cables.flex_rod import (
     rod_vertices,
     scale_bending,
 )
-from mjcable.core.geometry import poses_from_shape, resample_by_arclength
+from mjcable.core.geometry import resample_by_arclength
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.plants import Option
@@ -113,7 +113,7 @@ class MujocoFlexPlant(IdealGripperPlant):
             )
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-        self._poses = poses_from_shape(task.initial)
+        self._poses = task.grasp_poses()  # initial_poses where the file gives them
         self._drive = self._poses.copy()  # driven poses (angles continuous)
         # gripper qpos = pose - its qpos0 pose
         self._offset = np.array([[0.0, 0.0, 0.0], [self.params.length, 0.0, 0.0]])
