@@ -208,6 +208,36 @@ def test_plans_are_deterministic():
     assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
 
 
+def test_an_edge_around_a_fold_that_a_finer_cable_crosses_is_refused():
+    # End 1 turned by 1 rad while end 2 moves out, near a cusp of the fold set: the N-point model
+    # passes around the fold (softest mode above 0.1), the same cable in twice the segments
+    # (closer to a continuous one) crosses it and snaps.
+    length, poses0 = 0.7, np.array([[0.048, 0.058, -0.38], [0.649, 0.124, 0.598]])
+    target = np.array([[0.048, 0.058, 0.611], [0.695, 0.129, 0.598]])
+    coarse = ElasticaModel(N, length / (N - 1))
+    fine = ElasticaModel(2 * N - 1, length / (2 * N - 2))
+    start = coarse.solve(poses0, np.linspace(-0.38, 0.598, N - 1))
+    fine_start = fine.solve(poses0, np.linspace(-0.38, 0.598, 2 * N - 2))
+
+    def largest_jump(model, eq):
+        jumps = []
+        for k in range(1, 101):
+            new = model.continue_to(eq, poses0 + (target - poses0) * (k / 100))
+            jumps.append(float(np.abs(new.points - eq.points).max()))
+            eq = new
+        return max(jumps)
+
+    assert largest_jump(coarse, start) < 0.01 and largest_jump(fine, fine_start) > 0.03
+    dof = np.array([[False, False, True], [True, True, True]])
+    checks = make_planner("route", PlannerContext(n=N, l_s=length / (N - 1), dof=dof)).checks
+    tracked = checks.attach(start)
+    assert np.abs(tracked.fine.points - fine_start.points).max() < 1e-6
+    _, why = checks.edge(tracked, target, checks.limits(tracked, tracked))
+    assert why is not None and "finer model" in why
+    checks.use_fine = False  # the model alone accepts the edge
+    assert checks.edge(tracked, target, checks.limits(tracked, tracked))[1] is None
+
+
 def test_a_search_that_fails_falls_back_on_algorithm_1_with_a_reason():
     # Ends kept within their start distance (no pulling apart) and no sampling: nothing
     # reaches the pulled inversion's goal.

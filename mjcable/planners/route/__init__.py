@@ -20,7 +20,12 @@ plant), for a path of poses along which the cable's equilibrium can be followed 
    no more than :data:`mjcable.core.workspace.MAX_ABS_PHI`, no self-crossing. Limits the measured
    start or the goal itself breaks are relaxed to their own values. An edge reaches its goal
    only on the goal's branch: the shape continued to the goal poses must match the goal
-   equilibrium within `branch_mm` (the same poses can hold an arch and a U).
+   equilibrium within `branch_mm` (the same poses can hold an arch and a U). Every substep is
+   also followed on the same elastica with each segment split in two, which must pass the same
+   snap, fold-margin (scaled with the segment length squared) and branch tests: a fold's place
+   depends on the discretisation, and near a cusp of the fold set a path that passes around
+   the fold on the N-point model can cross it on a finer or continuous cable. A search that
+   finds no such path searches again on the model alone (the method says so).
 3. **Search**, cheapest first: (a) the straight pose line; (b) fixed waypoint families (one end
    or one kind of coordinate first; pull the ends apart, turn one end after the other, come
    back; for inversions, nearly taut, the ends turned toward the start's bulge, then one after

@@ -40,7 +40,22 @@ class RouteSearch:
         self.max_plan_s, self.seed = max_plan_s, seed
 
     def search(self, start: Equilibrium, goal: Equilibrium) -> tuple[Plan | None, str]:
-        """A checked path from `start` to `goal`, and the method that found it (or why none)."""
+        """A checked path from `start` to `goal`, and the method that found it (or why none):
+        one that the companion (finer) model follows too, else one the model alone does."""
+        start, goal = self.checks.attach(start), self.checks.attach(goal)
+        plan, method = self._search(start, goal)
+        if plan is not None or not self.checks.use_fine:
+            return plan, method
+        self.checks.use_fine = False
+        try:
+            plan, alone = self._search(start, goal)
+        finally:
+            self.checks.use_fine = True
+        if plan is None:
+            return None, method
+        return plan, f"{alone} (model only: {method})"
+
+    def _search(self, start: Equilibrium, goal: Equilibrium) -> tuple[Plan | None, str]:
         t0 = time.perf_counter()
         lim = self.checks.limits(start, goal)
         if self.checks.same_branch(start, goal) and np.allclose(
