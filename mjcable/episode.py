@@ -32,6 +32,8 @@ from mjcable.errors import ConfigError, RunFailure
 from mjcable.planners import PlannerContext
 from mjcable.plants import make_plant
 
+_add_reduce = np.add.reduce
+
 #: Longest single plant move: longer holds (settle phases) are cut into pieces of this length,
 #: so the time limits are checked however long the hold is.
 MAX_MOVE_S = 1.0
@@ -49,13 +51,18 @@ class RunLog:
     poses: list[np.ndarray] = field(default_factory=list)
 
     def record(self, t: float, stage: int, shape, desired, profile, poses) -> None:
-        d = point_errors(shape, desired)
+        # point_errors (np.linalg.norm(axis=1)) and mean() spelt out: the same ufuncs on the
+        # same arrays (the same numbers) without their wrappers, which cost more than the work.
+        diff = np.subtract(shape, desired)
+        d = np.sqrt(_add_reduce(np.multiply(diff, diff, out=diff), axis=1))
         self.t.append(t)
         self.stage.append(stage)
-        self.e_mean.append(float(d.mean()))
+        self.e_mean.append(float(_add_reduce(d)) / d.size)
         self.e_max.append(float(d.max()))
-        self.e_profile.append(float(point_errors(shape, profile).mean()))
-        self.poses.append(np.asarray(poses, float).ravel().copy())
+        diff = np.subtract(shape, profile)
+        e = np.sqrt(_add_reduce(np.multiply(diff, diff, out=diff), axis=1))
+        self.e_profile.append(float(_add_reduce(e)) / e.size)
+        self.poses.append(np.array(poses, float).ravel())
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
@@ -78,29 +85,40 @@ class Stall:
     def __init__(self, window: float, fraction: float, eta: np.ndarray):
         self.window, self.fraction = window, fraction
         self.reach = np.maximum(np.asarray(eta, float).reshape(2, 3) * window, 1e-12)
+        self._reach = self.reach.ravel().tolist()
         self.history: deque[tuple[float, float, np.ndarray]] = deque()
 
     def reset(self) -> None:
         self.history.clear()
 
     def update(self, t: float, error: float, poses: np.ndarray) -> bool:
-        self.history.append((t, error, poses))
-        if t - self.history[0][0] < self.window - 1e-9:
+        poses = np.asarray(poses, float).ravel().tolist()  # 6 numbers: Python floats are cheaper
+        history = self.history
+        history.append((t, error, poses))
+        if t - history[0][0] < self.window - 1e-9:
             return False
-        while len(self.history) > 2 and t - self.history[1][0] >= self.window - 1e-9:
-            self.history.popleft()
-        _, old, old_poses = self.history[0]
-        progress = float(np.max(np.abs(poses - old_poses) / self.reach))
+        while len(history) > 2 and t - history[1][0] >= self.window - 1e-9:
+            history.popleft()
+        _, old, old_poses = history[0]
+        progress = max(
+            abs(a - b) / r for a, b, r in zip(poses, old_poses, self._reach, strict=True)
+        )
         return error > (1.0 - self.fraction) * old - 1e-7 and progress < 0.25
 
 
 def check_step(target: np.ndarray, commanded: np.ndarray, bound: np.ndarray) -> None:
     """RunFailure unless `target` is finite (2, 3) and within `bound` of `commanded`."""
     target = np.asarray(target, float)
-    if target.shape != (2, 3) or not np.all(np.isfinite(target)):
+    if target.shape != (2, 3):
         raise RunFailure(f"planner returned invalid poses {target.tolist()}")
-    excess = np.abs(target - commanded) - bound * (1.0 + 1e-9) - 1e-15
-    if np.any(excess > 0):
+    # On Python floats (6 numbers; the same arithmetic as on arrays, where numpy's per-call
+    # overhead would cost more than the checks).
+    values = target.ravel().tolist()
+    if not all(map(math.isfinite, values)):
+        raise RunFailure(f"planner returned invalid poses {target.tolist()}")
+    pairs = zip(values, np.ravel(commanded).tolist(), np.ravel(bound).tolist(), strict=True)
+    if any(abs(a - c) - b * (1.0 + 1e-9) - 1e-15 > 0 for a, c, b in pairs):
+        excess = np.abs(target - commanded) - bound * (1.0 + 1e-9) - 1e-15
         end, coord = np.unravel_index(int(np.argmax(excess)), (2, 3))
         raise RunFailure(
             f"planner broke the velocity bound or a fixed coordinate: end {end + 1} "
@@ -255,9 +273,12 @@ class Episode:
         config, plant = self.config, self.plant
         plant.move(poses, duration)
         shape = plant.measure()
-        if not np.all(np.isfinite(shape)):
+        if not np.isfinite(shape).all():
             raise RunFailure("diverged: the plant returned non-finite points")
-        speed = float(np.linalg.norm(shape - self.shape, axis=1).max()) / duration
+        # The largest point displacement: np.linalg.norm(axis=1).max() spelt out (the same ufuncs)
+        diff = np.subtract(shape, self.shape)
+        speed = float(np.sqrt(_add_reduce(np.multiply(diff, diff, out=diff), axis=1)).max())
+        speed /= duration
         if speed > config.max_point_speed:
             raise RunFailure(
                 f"diverged: a cable point moved at {speed:.3g} m/s (limit "

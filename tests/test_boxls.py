@@ -66,3 +66,81 @@ def test_box_lsq_with_a_singular_normal_matrix(rng):
     merged = box_lsq(a[:, :2] * [1.0, 2.0], b, -np.ones(2), np.ones(2))
     best = np.sum((a[:, :2] * [1.0, 2.0] @ merged - b) ** 2)
     assert np.sum((a @ x - b) ** 2) <= best + 1e-9
+
+
+def _reference_box_lsq(a, b, lo, hi, reg):
+    """The active-set method as first written (fancy indexing, numpy throughout): the solver
+    must give these very bits, its blocks taken another way (a block's memory layout picks the
+    BLAS path, and so the rounding)."""
+    from mjcable.planners.boxls import _solve
+
+    n = a.shape[1]
+    hess = a.T @ a
+    if reg:
+        hess.reshape(-1)[:: n + 1] += reg
+    rhs = a.T @ b
+    t = _solve(hess, rhs)
+    if (t <= hi).all() and (t >= lo).all():
+        return t
+    low, high = lo.tolist(), hi.tolist()
+    x, fixed = [0.0] * n, [False] * n
+    tiny = 1e-15 * (1.0 + float(np.abs(hess).max()))
+    t = t.tolist()
+    for _ in range(10 * n + 10):
+        alpha, block = np.inf, -1
+        for i in range(n):
+            step = t[i] - x[i]
+            if fixed[i] or step == 0.0:
+                continue
+            limit = ((high[i] if step > 0 else low[i]) - x[i]) / step
+            if limit < alpha:
+                alpha, block = limit, i
+        if alpha >= 1.0:
+            x = t
+            if not any(fixed):
+                return np.array(x)
+            grad = (hess @ np.array(x) - rhs).tolist()
+            worst, most = -1, -np.inf
+            for i in range(n):
+                wrong = 0.0
+                if fixed[i]:
+                    wrong = (-grad[i] if x[i] <= low[i] else 0.0) + (
+                        grad[i] if x[i] >= high[i] else 0.0
+                    )
+                if wrong > most:
+                    worst, most = i, wrong
+            if most <= tiny:
+                return np.array(x)
+            fixed[worst] = False
+        else:
+            up = t[block] > x[block]
+            x = [x[i] + alpha * (t[i] - x[i]) for i in range(n)]
+            x[block] = high[block] if up else low[block]
+            fixed[block] = True
+        free = [i for i in range(n) if not fixed[i]]
+        t = list(x)
+        if free:
+            held = [i for i in range(n) if fixed[i]]
+            rows = hess[free]
+            sol = _solve(rows[:, free], rhs[free] - rows[:, held] @ np.array(x)[held])
+            for j, i in enumerate(free):
+                t[i] = float(sol[j])
+    return np.clip(np.array(x), lo, hi)
+
+
+def test_box_lsq_gives_the_bits_of_the_plain_formulation(rng):
+    active = 0
+    for _ in range(300):
+        n = int(rng.integers(1, 7))
+        a = rng.normal(size=(int(rng.integers(n, 22)), n))
+        if rng.random() < 0.5:
+            a = np.asfortranarray(a)  # as the planners' column selections are
+        b = 3.0 * rng.normal(size=a.shape[0])
+        lo, hi = -rng.uniform(0.05, 1, n), rng.uniform(0.05, 1, n)
+        if rng.random() < 0.5:
+            lo, hi = -np.ones(n), np.ones(n)
+        reg = float(rng.choice([0.0, 1e-12, 1e-3, 0.5]))
+        x = box_lsq(a, b, lo, hi, reg)
+        assert x.tobytes() == _reference_box_lsq(a, b, lo, hi, reg).tobytes()
+        active += bool(np.any((x == lo) | (x == hi)))
+    assert active > 100

@@ -107,3 +107,26 @@ def test_timed_planner_delegates_and_reports_step_times():
     assert fine.initial.shape == (20, 2) and np.allclose(gaps, fine.cable.segment_length, rtol=1e-2)
     text = format_planner_rows([{"planner": "x", "n": 10, "error": "boom"}])
     assert "failed: boom" in text
+
+
+@pytest.mark.parametrize("setup", ["BIDeform", "UIDeform", "BMDeform"])
+def test_bounded_step_gives_the_bits_of_the_plain_formulation(setup, rng):
+    """bounded_step's cached bounds and its all-free shortcut change no bit: the reference is
+    the formulation with a column selection every step (whose Fortran layout the sums and
+    products follow)."""
+    from mjcable.core.task import SETUP_DOF
+    from mjcable.planners import bounded_step
+
+    context = PlannerContext(n=10, l_s=0.05, dof=SETUP_DOF[setup])
+    for rows in (10, 20, 21):
+        jac, residual = rng.normal(size=(rows, 6)), 0.05 * rng.normal(size=rows)
+        bound = context.step_bound.ravel()
+        free = np.flatnonzero(bound > 0)
+        scaled = jac[:, free] * bound[free]
+        columns = np.sum(scaled * scaled, axis=0)
+        ones = np.ones(free.size)
+        ref = np.zeros(6)
+        ref[free] = bound[free] * box_lsq(
+            scaled, -residual, -ones, ones, 1e-3 * (float(columns.sum()) / columns.size)
+        )
+        assert bounded_step(context, jac, residual, 1e-3).tobytes() == ref.reshape(2, 3).tobytes()

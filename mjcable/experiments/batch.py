@@ -222,12 +222,39 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
 
 
+#: Modules of the jobs that are plain Python and numpy, safe to import before forking.
+_PRELOAD_PLANTS = {"mass-spring": "mjcable.plants.mass_spring"}
+
+
+def _preload(jobs: list[Job], plots: bool) -> None:
+    """Import what the jobs will import before the pool starts its workers: forked workers (the
+    default on Linux) then find it loaded instead of each importing it again, and the driver
+    needs the plots for the report anyway. The built-in planners and the mass-spring plant
+    only (plain Python and numpy); nothing that starts threads or opens devices."""
+    import importlib
+
+    import mjcable.experiments.oracle  # noqa: F401
+    import mjcable.experiments.pipeline  # noqa: F401
+    from mjcable.planners import PLANNERS
+
+    if plots:
+        import mjcable.experiments.plots  # noqa: F401
+    modules = {PLANNERS[j.planner].partition(":")[0] for j in jobs if j.planner in PLANNERS}
+    modules |= {_PRELOAD_PLANTS[j.model] for j in jobs if j.model in _PRELOAD_PLANTS}
+    for name in sorted(modules):
+        try:
+            importlib.import_module(name)
+        except Exception:  # noqa: BLE001 - the jobs that need it report it, as they did
+            pass
+
+
 def _run_local(jobs, todo, texts, workers, plots, oracle):
     """Yield (index, summary, files) as jobs finish, in worker processes (or inline)."""
     if workers <= 1:
         for i in todo:
             yield (i, *compute_job(jobs[i], texts[i], plots, oracle))
         return
+    _preload([jobs[i] for i in todo], plots)
     pool = ProcessPoolExecutor(
         max_workers=workers, initializer=_watch_parent, initargs=(os.getpid(),)
     )

@@ -5,6 +5,7 @@ Matplotlib with the Agg backend: works headless, writes PNG.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -42,42 +43,133 @@ def _draw_shapes(ax, initial, desired, final=None, profiles: Sequence[np.ndarray
     ax.set_title(title, fontsize=9, y=1.0)  # a fixed y: no search for ticks above the axes
 
 
+class _RunFigure:
+    """One per-run figure, built once per process and redrawn for every run: the axes, their
+    ticks and the text layout are made once (most of the time of a fresh figure), each run only
+    replaces the lines' data, the limits, the title and the legend. Not pyplot's: nothing else
+    can close it."""
+
+    def __init__(self, size: tuple[float, float]):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self.fig = Figure(figsize=size)
+        FigureCanvasAgg(self.fig)
+        self.ax = self.fig.add_subplot()
+        self.fig.subplots_adjust(**_RUN_MARGINS)
+        self.lines: dict[str, Any] = {}
+
+    def line(self, name: str, *fmt: str, **style: Any):
+        self.lines[name] = self.ax.plot([], [], *fmt, **style)[0]
+
+    def show(self, name: str, x: np.ndarray, y: np.ndarray, visible: bool = True) -> None:
+        line = self.lines[name]
+        line.set_data(x, y)
+        line.set_visible(visible)
+
+    def save(self, path, title: str, legend_loc: str) -> None:
+        ax = self.ax
+        ax.set_title(title, fontsize=9, y=1.0)  # a fixed y: no search for ticks above the axes
+        ax.relim(visible_only=True)
+        ax.autoscale_view()
+        shown = [line for line in self.lines.values() if line.get_visible() and line.get_label()]
+        shown = [line for line in shown if not line.get_label().startswith("_")]
+        if shown:
+            ax.legend(handles=shown, fontsize=8, loc=legend_loc)
+        elif ax.get_legend() is not None:
+            ax.get_legend().remove()
+        self.fig.savefig(path, dpi=110)
+
+
+_RUN_FIGURES: dict[str, _RunFigure] = {}
+_RUN_LOCK = threading.Lock()  # one figure per process: one run drawn at a time
+
+
+def _joined(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The curves (each (n, 2)) as one line's x and y, NaN between them (one artist)."""
+    if not len(curves):
+        return np.empty(0), np.empty(0)
+    gap = np.full((1, 2), np.nan)
+    parts = []
+    for c in curves:
+        parts += [np.asarray(c, float)[:, :2], gap]
+    xy = np.concatenate(parts[:-1])
+    return xy[:, 0], xy[:, 1]
+
+
+def _shapes_figure() -> _RunFigure:
+    f = _RUN_FIGURES.get("shapes")
+    if f is None:
+        f = _RUN_FIGURES["shapes"] = _RunFigure((6, 4.5))
+        f.line(
+            "profiles",
+            "-",
+            color=COLORS["profile"],
+            lw=0.8,
+            alpha=0.6,
+            label="intermediate profiles",
+        )
+        f.line("initial", "o-", color=COLORS["initial"], ms=3, label="initial")
+        f.line("desired", "s-", color=COLORS["desired"], ms=4, label="desired")
+        f.line("final", "x--", color=COLORS["final"], ms=5, label="final")
+        f.ax.set_aspect("equal", adjustable="datalim")
+        f.ax.grid(True, lw=0.3)
+        f.ax.set_xlabel("x (m)")
+        f.ax.set_ylabel("y (m)")
+    return f
+
+
 def plot_run_shapes(path: Path, task, profiles, final, title: str | None = None) -> None:
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    _draw_shapes(ax, task.initial, task.desired, final, profiles, title or task.name)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(fontsize=8, loc="best")
-    fig.subplots_adjust(**_RUN_MARGINS)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    """Initial, desired and final shape with the intermediate profiles (Figs. 6/9)."""
+    with _RUN_LOCK:
+        f = _shapes_figure()
+        between = list(profiles[:-1])
+        f.show("profiles", *_joined(between), visible=bool(between))
+        f.show("initial", *_joined([task.initial]))
+        f.show("desired", *_joined([task.desired]))
+        if final is None:
+            f.show("final", np.empty(0), np.empty(0), visible=False)
+        else:
+            f.show("final", *_joined([final]))
+        f.save(path, title or task.name, "best")
+
+
+def _error_figure() -> _RunFigure:
+    f = _RUN_FIGURES.get("error")
+    if f is None:
+        f = _RUN_FIGURES["error"] = _RunFigure((6, 3.5))
+        ax = f.ax
+        ax.set_yscale("log")
+        f.line("e_mean", label="e_mean to desired")
+        f.line("e_max", label="e_max (Euclidean) to desired")
+        f.line("e_profile", lw=0.8, alpha=0.7, label="e_mean to current profile")
+        # the stage changes: vertical lines as one artist, x in data, y across the axes
+        f.lines["_stages"] = ax.plot(
+            [], [], color="0.8", lw=0.5, transform=ax.get_xaxis_transform(), label="_stages"
+        )[0]
+        ax.set_xlabel("simulated time (s)")
+        ax.set_ylabel("error (mm)")
+        ax.grid(True, which="both", lw=0.3)
+    return f
 
 
 def plot_run_error(path: Path, log: dict[str, np.ndarray], title: str) -> None:
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    t = log["t"]
-    if t.size:
-        ax.semilogy(t, np.maximum(log["e_mean"], 1e-7) * 1e3, label="e_mean to desired")
-        ax.semilogy(t, np.maximum(log["e_max"], 1e-7) * 1e3, label="e_max (Euclidean) to desired")
-        ax.semilogy(
-            t,
-            np.maximum(log["e_profile"], 1e-7) * 1e3,
-            lw=0.8,
-            alpha=0.7,
-            label="e_mean to current profile",
-        )
-        changes = np.flatnonzero(np.diff(log["stage"])) + 1
-        for i in changes:
-            ax.axvline(t[i], color="0.8", lw=0.5)
-    ax.set_xlabel("simulated time (s)")
-    ax.set_ylabel("error (mm)")
-    ax.set_title(title, fontsize=9, y=1.0)
-    ax.grid(True, which="both", lw=0.3)
-    # A fixed corner: "best" would test every one of the thousands of points.
-    ax.legend(fontsize=8, loc="lower left")
-    fig.subplots_adjust(**_RUN_MARGINS)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    """The errors over simulated time (Fig. 8), the stage changes marked."""
+    with _RUN_LOCK:
+        f = _error_figure()
+        t = np.asarray(log["t"], float)
+        shown = bool(t.size)
+        for name in ("e_mean", "e_max", "e_profile"):
+            f.show(name, t, np.maximum(log[name], 1e-7) * 1e3, visible=shown)
+        x = np.empty(0)
+        if shown:
+            changes = t[np.flatnonzero(np.diff(log["stage"])) + 1]
+            x = np.repeat(changes, 3)
+            x[2::3] = np.nan
+        y = np.tile([0.0, 1.0, np.nan], x.size // 3)
+        f.show("_stages", x, y, visible=bool(x.size))
+        # A fixed corner: "best" would test every one of the thousands of points.
+        f.save(path, title, "lower left")
 
 
 def plot_boxes(path: Path, groups: dict[str, dict[str, list[float]]], title: str) -> None:

@@ -14,6 +14,7 @@ To add a planner, write one module with a subclass of :class:`~mjcable.planners.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,22 @@ class PlannerContext:
         """(2, 3) largest |dg| per control step: eta * dt, zero where the setup fixes it."""
         return np.where(self.dof, np.asarray(self.eta).reshape(2, 3) * self.dt, 0.0)
 
+    @cached_property
+    def free_bounds(self) -> tuple[np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
+        """What :func:`bounded_step` needs every control step, computed once (a context is
+        never changed): the indices of the free coordinates of the flattened poses (None where
+        all six are free), their step bounds, and +1 and -1 for each."""
+        bound = self.step_bound.ravel()
+        free = np.flatnonzero(bound > 0)
+        ones = np.ones(free.size)
+        for a in (free, ones):
+            a.setflags(write=False)
+        bound = bound[free]
+        bound.setflags(write=False)
+        minus = -ones
+        minus.setflags(write=False)
+        return (None if free.size == bound.size == 6 else free), bound, ones, minus
+
 
 def planner_names() -> list[str]:
     return list(PLANNERS)
@@ -67,6 +84,9 @@ def make_planner(name: str, context: PlannerContext, **options: Any) -> Planner:
     return cls(context, **options)
 
 
+_box_lsq = None  # mjcable.planners.boxls.box_lsq, once bounded_step has run
+
+
 def bounded_step(context: PlannerContext, jac: np.ndarray, residual: np.ndarray, reg: float):
     """Shared per-step problem over the free pose coordinates, |dg| <= eta * dt:
 
@@ -75,16 +95,22 @@ def bounded_step(context: PlannerContext, jac: np.ndarray, residual: np.ndarray,
     i.e. a Levenberg-Marquardt damping `reg`, relative to the Jacobian Js in units of one
     step's bound, so metres and radians are weighed alike. `jac` is (rows, 6). Returns dg as
     (2, 3)."""
-    from mjcable.planners.boxls import box_lsq
-
-    bound = context.step_bound.ravel()
-    free = np.flatnonzero(bound > 0)  # integer indices: cheaper than a mask, used three times
-    bound = bound[free]
-    dg = np.zeros(6)
-    if free.size:
+    global _box_lsq
+    if _box_lsq is None:  # imported on first use: scipy.linalg is slow to import
+        from mjcable.planners.boxls import box_lsq as _box_lsq
+    free, bound, ones, minus_ones = context.free_bounds
+    if free is None:  # every coordinate free: no column selection, the same numbers in the
+        # same (Fortran) layout as jac[:, free] gives, which the sums and products below follow
+        scaled = np.multiply(jac, bound, order="F")
+    elif not free.size:
+        return np.zeros((2, 3))
+    else:
         scaled = jac[:, free] * bound
-        columns = np.sum(scaled * scaled, axis=0)
-        damping = reg * (float(columns.sum()) / columns.size)  # their mean
-        ones = np.ones(free.size)
-        dg[free] = bound * box_lsq(scaled, -residual, -ones, ones, damping)
+    columns = np.add.reduce(scaled * scaled, axis=0)  # np.sum(..., axis=0)
+    damping = reg * (float(columns.sum()) / columns.size)  # their mean
+    x = bound * _box_lsq(scaled, -residual, minus_ones, ones, damping)
+    if free is None:
+        return x.reshape(2, 3)
+    dg = np.zeros(6)
+    dg[free] = x
     return dg.reshape(2, 3)

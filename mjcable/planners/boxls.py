@@ -10,6 +10,8 @@ on most control steps it lies inside the box and is the answer.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -36,7 +38,7 @@ def box_lsq(
     rhs = a.T @ b
     # First iterate of the active-set method from x = 0 with every variable free.
     target = _solve(hess, rhs)
-    if (target <= hi).all() and (target >= lo).all():
+    if ((target <= hi) & (target >= lo)).all():
         return target
     return _active_set(hess, rhs, lo, hi, target)
 
@@ -47,16 +49,19 @@ def _active_set(
     """The active-set iterations from x = 0, all free, whose first target is `target`.
 
     The bookkeeping is on Python floats: with at most 6 unknowns, numpy's per-call overhead
-    would cost more than the arithmetic."""
+    would cost more than the arithmetic. `hess` is symmetric (A^T A plus a diagonal, exactly):
+    its blocks are taken with ``take``, the coupling block as the transpose of its mirror
+    image, which has the very layout (and so the very BLAS path) of ``hess[free][:, held]``."""
     n = hess.shape[0]
     low, high = lo.tolist(), hi.tolist()
     x = [0.0] * n
     fixed = [False] * n
-    tiny = 1e-15 * (1.0 + float(np.abs(hess).max()))
+    nfixed = 0
     t = target.tolist()
+    inf = math.inf
     for _ in range(10 * n + 10):
         # Largest feasible fraction of the step t - x (the first blocking coordinate on ties).
-        alpha, block = np.inf, -1
+        alpha, block = inf, -1
         for i in range(n):
             step = t[i] - x[i]
             if fixed[i] or step == 0.0:
@@ -66,10 +71,10 @@ def _active_set(
                 alpha, block = limit, i
         if alpha >= 1.0:
             x = t
-            if not any(fixed):
+            if not nfixed:
                 return np.array(x)
             grad = (hess @ np.array(x) - rhs).tolist()  # KKT: at lo need grad >= 0, at hi <= 0
-            worst, most = -1, -np.inf
+            worst, most = -1, -inf
             for i in range(n):
                 wrong = 0.0
                 if fixed[i]:
@@ -78,20 +83,26 @@ def _active_set(
                     )
                 if wrong > most:
                     worst, most = i, wrong
-            if most <= tiny:
+            if most <= 1e-15 * (1.0 + float(np.abs(hess).max())):
                 return np.array(x)
             fixed[worst] = False
+            nfixed -= 1
         else:
             up = t[block] > x[block]
             x = [x[i] + alpha * (t[i] - x[i]) for i in range(n)]
             x[block] = high[block] if up else low[block]
             fixed[block] = True
-        free = [i for i in range(n) if not fixed[i]]
+            nfixed += 1
         t = list(x)
-        if free:
-            held = [i for i in range(n) if fixed[i]]
-            rows = hess[free]
-            sol = _solve(rows[:, free], rhs[free] - rows[:, held] @ np.array(x)[held])
+        if nfixed < n:
+            free = [i for i in range(n) if not fixed[i]]
+            if nfixed:
+                held = [i for i in range(n) if fixed[i]]
+                coupling = hess.take(held, 0).take(free, 1).T  # hess[free][:, held]
+                known = rhs.take(free) - coupling @ np.array([x[i] for i in held])
+            else:  # minus the product with no held coordinates, all +0.0: changes no bit
+                known = rhs.take(free)
+            sol = _solve(hess.take(free, 0).take(free, 1), known).tolist()
             for j, i in enumerate(free):
-                t[i] = float(sol[j])
+                t[i] = sol[j]
     return np.clip(np.array(x), lo, hi)

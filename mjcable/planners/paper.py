@@ -13,9 +13,10 @@ changed e_mean by < 1e-8 mm on bideform-tc2, bmdeform-tc4 and uideform-tc2).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from mjcable.core.geometry import clamped_points
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.planners.base import Planner
 
@@ -25,42 +26,53 @@ class PaperPlanner(Planner):
         self.context = context
         self.iterations = iterations
         self.reg = reg
+        self._ls = float(context.l_s)
+        self._sq, self._sa = float(np.sqrt(context.q)), float(np.sqrt(context.alpha))
+        self._bound = context.step_bound
+        self._nbound = -self._bound
+        # The constant entries of the residual's Jacobian (scaled by sqrt(q) as the others).
+        jac = np.zeros((10, 6))
+        for row in (0, 2):  # c1, c2 follow p1
+            jac[row, 0] = jac[row + 1, 1] = self._sq
+        for row in (4, 6):  # c_{N-1}, c_N follow p2
+            jac[row, 3] = jac[row + 1, 4] = self._sq
+        self._jac_template = jac
 
     def _residual(self, g: np.ndarray, measured: np.ndarray, profile: np.ndarray):
-        """Residuals (12 + 2,) and their Jacobian (14, 6) in the pose coordinates."""
-        ctx = self.context
-        ls, sq, sa = ctx.l_s, np.sqrt(ctx.q), np.sqrt(ctx.alpha)
-        ends = clamped_points(g, ls)  # c1, c2, c_{N-1}, c_N
-        targets = profile[[0, 1, -2, -1]]
-        r_pts = sq * (ends - targets).ravel()
-        j_pts = np.zeros((8, 6))
-        e1 = np.array([-np.sin(g[0, 2]), np.cos(g[0, 2])]) * ls
-        e2 = np.array([-np.sin(g[1, 2]), np.cos(g[1, 2])]) * ls
-        for row in (0, 2):  # c1, c2 follow p1
-            j_pts[row, 0] = j_pts[row + 1, 1] = 1.0
-        j_pts[2:4, 2] = e1
-        for row in (4, 6):  # c_{N-1}, c_N follow p2
-            j_pts[row, 3] = j_pts[row + 1, 4] = 1.0
-        j_pts[4:6, 5] = -e2
-        j_pts *= sq
+        """Residuals (8 + 2,) and their Jacobian (10, 6) in the pose coordinates.
+
+        On Python floats where the arithmetic is element by element (the same operations in
+        the same order as on arrays, so the same bits); the matrix products stay numpy's."""
+        ls, sq, sa = self._ls, self._sq, self._sa
+        x1, y1, f1, x2, y2, f2 = g.ravel().tolist()
+        c1, s1, c2, s2 = math.cos(f1), math.sin(f1), math.cos(f2), math.sin(f2)
+        # c1, c2, c_{N-1}, c_N (eqs. 6-7, as core.geometry.clamped_points)
+        ends = (x1, y1, x1 + ls * c1, y1 + ls * s1, x2 - ls * c2, y2 - ls * s2, x2, y2)
+        targets = profile[:2].ravel().tolist() + profile[-2:].ravel().tolist()
+        r = np.empty(10)
+        r[:8] = [sq * (e - t) for e, t in zip(ends, targets, strict=True)]
+        jac = self._jac_template.copy()
+        jac[2, 2], jac[3, 2] = (-s1 * ls) * sq, (c1 * ls) * sq
+        jac[4, 5], jac[5, 5] = (-(-s2 * ls)) * sq, (-(c2 * ls)) * sq
         # Segment lengths that depend on g: l_2 = |c_3 - c_2|, l_{N-2} = |c_{N-1} - c_{N-2}|.
-        d_a = measured[2] - ends[1]
-        d_b = ends[2] - measured[-3]
-        la, lb = np.linalg.norm(d_a), np.linalg.norm(d_b)
-        r_len = sa * np.array([la - ls, lb - ls])
-        j_len = np.zeros((2, 6))
+        m2x, m2y = measured[2].tolist()
+        m3x, m3y = measured[-3].tolist()
+        d_a = np.array([m2x - ends[2], m2y - ends[3]])
+        d_b = np.array([ends[4] - m3x, ends[5] - m3y])
+        la, lb = math.sqrt(d_a.dot(d_a)), math.sqrt(d_b.dot(d_b))  # np.linalg.norm's way
+        r[8], r[9] = sa * (la - ls), sa * (lb - ls)
         ua, ub = d_a / max(la, 1e-12), d_b / max(lb, 1e-12)
-        j_len[0] = sa * (-ua @ j_pts[2:4] / sq)
-        j_len[1] = sa * (ub @ j_pts[4:6] / sq)
-        return np.concatenate([r_pts, r_len]), np.vstack([j_pts, j_len])
+        jac[8] = sa * (-ua @ jac[2:4] / sq)
+        jac[9] = sa * (ub @ jac[4:6] / sq)
+        return r, jac
 
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
-        bound = self.context.step_bound
+        bound, nbound = self._bound, self._nbound
         g = poses.copy()
         for _ in range(self.iterations):
             r, jac = self._residual(g, measured, profile)
             # Stay in the box around the *commanded* poses: shift the residual to dg = g - poses.
             offset = (g - poses).ravel()
             step = bounded_step(self.context, jac, r - jac @ offset, self.reg)
-            g = poses + np.clip(step, -bound, bound)
+            g = poses + step.clip(nbound, bound)
         return g

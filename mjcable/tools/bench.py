@@ -5,8 +5,9 @@
   the IK solve time per call;
 - planner: the median wall time of one control step (``plan()``) of each planner, over a whole
   mass-spring run of BIDeform TC2 at N = 10 and at N = 20 (the task's shapes resampled);
-- reproduce: `mjcable reproduce --model mass-spring` over every shipped task with both planners,
-  timed end to end (the issue's target: under 15 s on a 2-core machine);
+- reproduce: `mjcable reproduce --model mass-spring --out DIR` as the user runs it (a fresh
+  process; every shipped task with both planners, plots and report, 2 workers), timed end to
+  end, the median of 3 (the issue's target: under 15 s on a 2-core machine);
 - engines: the same batch (every shipped task with `equilibrium` on mass-spring, 2 workers) on
   the local engine and on a private Ray instance, one after the other: wall times, their ratio,
   and each engine's overhead per run (wall x workers minus the runs' own wall time, per run);
@@ -128,26 +129,50 @@ def format_planner_rows(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def bench_reproduce(tasks: Path | None = None, workers: int | None = None) -> dict:
-    from mjcable.core.task import find_tasks
-    from mjcable.experiments.batch import Job, run_batch
+def bench_reproduce(
+    tasks: Path | None = None, workers: int | None = None, repeats: int = 3
+) -> dict[str, Any]:
+    """What the user runs, end to end: ``mjcable reproduce --model mass-spring --out DIR``
+    (plots and report included; 2 workers, the command's default) in a fresh process each
+    time, `repeats` times one after the other. Returns the median, min and max wall time, and
+    from the last repeat's results the runs, their summed wall time and the simulated time."""
+    import json
+    import statistics
+    import subprocess
 
-    workers = workers or min(2, os.cpu_count() or 1)
-    paths = find_tasks(tasks or resources.tasks_dir())
-    jobs = [
-        Job(str(p), "mass-spring", planner) for p in paths for planner in ("paper", "equilibrium")
-    ]
-    with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
-        results = run_batch(jobs, Path(out), workers=workers, plots=False, quiet=True)
-        wall = time.perf_counter() - start
+    command = [sys.executable, "-m", "mjcable", "reproduce", "--model", "mass-spring", "--quiet"]
+    if tasks is not None:
+        command += ["--tasks", str(tasks)]
+    if workers is not None:
+        command += ["--jobs", str(workers)]
+    walls = []
+    results: list[dict[str, Any]] = []
+    for _ in range(max(1, repeats)):
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            subprocess.run([*command, "--out", out], check=True, stdout=subprocess.DEVNULL)
+            walls.append(time.perf_counter() - start)
+            results = json.loads((Path(out) / "results.json").read_text())
     return {
         "runs": len(results),
-        "workers": workers,
-        "wall_s": wall,
+        "workers": workers or min(2, os.cpu_count() or 1),  # the command's default
+        "repeats": len(walls),
+        "wall_s": statistics.median(walls),
+        "wall_min_s": min(walls),
+        "wall_max_s": max(walls),
         "sim_s": sum(r.get("sim_time_s", 0.0) for r in results),
         "run_wall_s": sum(r.get("wall_time_s", 0.0) for r in results),
     }
+
+
+def format_reproduce(r: dict[str, Any]) -> str:
+    return (
+        f"reproduce --model mass-spring, end to end (a fresh process, plots and report): "
+        f"{r['wall_s']:.1f} s wall, median of {r['repeats']} (min {r['wall_min_s']:.1f}, max "
+        f"{r['wall_max_s']:.1f}); {r['runs']} runs, {r['workers']} workers, "
+        f"{r['run_wall_s']:.1f} s summed over runs, {r['sim_s']:.0f} s simulated "
+        f"(target: 15 s on 2 cores)\n"
+    )
 
 
 def bench_engines(tasks: Path | None = None, workers: int = 2) -> list[dict[str, Any]]:
@@ -290,13 +315,7 @@ def run_benchmarks(what: list[str]) -> int:
     if "planner" in what:
         out.write("\n" + format_planner_rows(bench_planner()))
     if "reproduce" in what:
-        r = bench_reproduce()
-        out.write(
-            f"\nreproduce --model mass-spring: {r['runs']} runs in {r['wall_s']:.1f} s wall "
-            f"({r['workers']} workers; {r['run_wall_s']:.1f} s summed over runs, "
-            f"{r['sim_s']:.0f} s simulated, "
-            f"{r['sim_s'] / max(r['run_wall_s'], 1e-9):.0f}x real time per core)\n"
-        )
+        out.write("\n" + format_reproduce(bench_reproduce()))
     if "engines" in what:
         out.write("\n" + format_engine_rows(bench_engines()))
     if "benchmark" in what:
