@@ -582,3 +582,19 @@ def test_cg_at_rest_and_after_motion_stops():
     for _ in range(20):
         m.step()  # held still again: converges from the warm start
     assert m.cg_solves == 24
+
+
+@pytest.mark.parametrize("clamp", ["paper", "corrected"])
+def test_step_assembly_makes_the_dirichlet_rows_and_keeps_every_other_entry(clamp):
+    """The step's band matrix (Dirichlet rows made in the assembly) is the full one with the
+    driven DoFs' rows set to identity rows afterwards, to the bit."""
+    m = model(clamp=clamp, scatter=0.3, rest=0.05)
+    rng = np.random.default_rng(3)
+    c = m.points + rng.normal(0.0, 0.002, (N, 2))
+    m.set_state(c, rng.normal(0.0, 0.05, (N, 2)), m.poses)
+    h = m.h
+    full = m._kernel(1.0, h, h * h, h, True).copy()
+    full[m._drow_idx] = 0.0
+    full[m._ddiag_idx] = 1.0
+    step = m._kernel(1.0, h, h * h, h, True, dirichlet=True)
+    assert np.array_equal(full, step)

@@ -184,3 +184,16 @@ def test_continuation_with_warm_multipliers_lands_on_the_cold_start_equilibrium(
     assert warm.stable and cold.stable
     assert np.abs(warm.theta - cold.theta).max() < 1e-10
     assert np.abs(warm.mu - cold.mu).max() < 1e-6 * max(1.0, np.abs(cold.mu).max())
+
+
+def test_values_kept_from_the_last_solve_are_the_recomputed_ones_to_the_bit():
+    """points, the stability check, jacobian and stretch reuse the sines, cosines and KKT
+    matrix of the solve that made the equilibrium; a fresh model recomputes them all."""
+    model, eq = _bent()
+    fresh = ElasticaModel(N, LS)
+    assert np.array_equal(eq.points, fresh.points(eq.theta, eq.poses[0, :2]))
+    assert model._stable(eq.theta, eq.mu) and fresh._stable(eq.theta, eq.mu)
+    jac, grad = model.jacobian(eq, with_stretch=True)
+    jac_f, grad_f = fresh.jacobian(eq, with_stretch=True)
+    assert np.array_equal(jac, jac_f) and np.array_equal(grad, grad_f)
+    assert model.stretch(eq) == ElasticaModel(N, LS).stretch(eq)

@@ -84,7 +84,19 @@ class ElasticaModel:
         # Unit weights and no rest angles (the planner's model): the energy gradient needs no
         # multiplications (they would be exact anyway, so both paths agree to the bit).
         self._unit = bool(np.all(self.k == 1.0) and not np.any(self.gamma0))
-        self._kkt_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # The last converged Newton point: (theta, mu, kkt, trig, diag) with trig = (sin theta,
+        # cos theta) as (2, N-1) rows and diag the multipliers' part of the KKT diagonal.
+        self._kkt_cache: tuple | None = None
+        # _kkt_system's one broadcast product: rows (-mu0, mu1), (mu1, mu0), (-l_s, l_s) times
+        # (sin, cos) of the free angles; then row sums times (l_s, -l_s).
+        self._kkt_w = np.empty((3, 2, 1))
+        self._kkt_w[2, :, 0] = (-self.l_s, self.l_s)
+        self._kkt_ls = np.array([[self.l_s], [-self.l_s]])
+        self._ls2c = self.l_s * self.l_s / self.compliance
+        # jacobian(): -l_s L and l_s L (L the cumulative-sum operator) times sin / cos.
+        self._nls_lower = -self.l_s * self._lower
+        self._ls_lower = self.l_s * self._lower
+        self._stretch_cache: tuple | None = None
         # The constant parts of jacobian()'s dF/dg and d(theta)/dg.
         dfdg = np.zeros((self._m + 2, 6))
         dfdg[: self._m, 2] = self._h_theta[self._free, 0]
@@ -99,9 +111,13 @@ class ElasticaModel:
 
     # ------------------------------------------------------------------------------------------
     def points(self, theta: np.ndarray, p1: np.ndarray) -> np.ndarray:
-        e = np.empty((theta.size, 2))
-        e[:, 0] = np.cos(theta)
-        e[:, 1] = np.sin(theta)
+        cached = self._kkt_cache
+        if cached is not None and cached[0] is theta:  # sin and cos kept by the last solve
+            e = cached[3][::-1].T.copy()
+        else:
+            e = np.empty((theta.size, 2))
+            e[:, 0] = np.cos(theta)
+            e[:, 1] = np.sin(theta)
         return p1 + self.l_s * (self._lower @ e)
 
     def energy(self, theta: np.ndarray) -> float:
@@ -127,58 +143,83 @@ class ElasticaModel:
         )
 
     def _kkt_system(self, theta: np.ndarray, mu0: float, mu1: float, dx: float, dy: float):
-        """:meth:`_residual` with the multipliers and the end offset p2 - p1 as floats.
+        """:meth:`_residual` with the multipliers and the end offset p2 - p1 as floats."""
+        f, kkt, _, _ = self._kkt_parts(theta, mu0, mu1, dx, dy)
+        return f, kkt
+
+    def _kkt_parts(self, theta: np.ndarray, mu0: float, mu1: float, dx: float, dy: float):
+        """(f, kkt, trig, diag) of :meth:`_kkt_system`, trig the (2, N-1) rows sin, cos of theta
+        and diag l_s (-cos mu0 - sin mu1) of the free angles, the multipliers' part of the KKT
+        diagonal (kept for :meth:`_stable`, :meth:`points` and :meth:`jacobian`).
 
         The hot path of the planner (a few calls per control step): no fancy indexing, no
         matrix products with the difference operator D (D theta is a difference of
-        neighbours), the constant blocks come from a template."""
+        neighbours), the constant blocks come from a template, and the products with the
+        multipliers in one broadcast multiplication. Every entry is the same IEEE operation
+        sequence as the plain formulas (negations and commuted operands are exact)."""
         ls, m = self.l_s, self._m
-        s, c = np.sin(theta), np.cos(theta)
-        sf, cf = s[1:-1], c[1:-1]
+        trig = np.empty((2, theta.size))
+        np.sin(theta, out=trig[0])
+        np.cos(theta, out=trig[1])
+        w = self._kkt_w
+        w[0, 0, 0], w[0, 1, 0], w[1, 0, 0], w[1, 1, 0] = -mu0, mu1, mu1, mu0
+        # rows: (-sin mu0, cos mu1), (sin mu1, cos mu0), (-l_s sin, l_s cos)
+        prod = trig[:, 1:-1] * w
+        # (cos mu1 - sin mu0, cos mu0 + sin mu1) times (l_s, -l_s)
+        lin = np.add(prod[:2, 1], prod[:2, 0])
+        lin *= self._kkt_ls
         bend = theta[1:] - theta[:-1]
         if not self._unit:
             bend = self.k * (bend - self.gamma0)
         f = np.empty(m + 2)
+        fm = f[:m]
         # dE/du = (D^T k (D theta - gamma0))[1:-1]
-        f[:m] = (bend[:-1] - bend[1:]) + ls * (cf * mu1 - sf * mu0)
-        f[m] = ls * c.sum() - dx - self.compliance * mu0
-        f[m + 1] = ls * s.sum() - dy - self.compliance * mu1
+        np.subtract(bend[:-1], bend[1:], out=fm)
+        fm += lin[0]
+        sums = np.add.reduce(trig, axis=1).tolist()
+        f[m] = ls * sums[1] - dx - self.compliance * mu0
+        f[m + 1] = ls * sums[0] - dy - self.compliance * mu1
         kkt = self._kkt_template.copy()
+        diag = lin[1]
         # The first m diagonal entries, as a strided view of the flat matrix.
-        kkt.reshape(-1)[: m * (m + 3) : m + 3] += ls * (-cf * mu0 - sf * mu1)
-        col = -ls * sf
-        kkt[:m, m] = col
-        kkt[m, :m] = col
-        col = ls * cf
-        kkt[:m, m + 1] = col
-        kkt[m + 1, :m] = col
-        return f, kkt
+        kkt.reshape(-1)[: m * (m + 3) : m + 3] += diag
+        cols = prod[2]
+        kkt[m:, :m] = cols
+        kkt[:m, m:] = cols.T
+        return f, kkt, trig, diag
 
     # ------------------------------------------------------------------------------------------
     def _newton_kkt(self, poses, theta, mu, tol, max_iter, max_step):
         """Newton's method on the KKT system (fast, local). Returns (theta, mu) or None.
 
-        The KKT matrix at the returned point is kept for :meth:`jacobian` (see _kkt_at)."""
+        The KKT matrix at the returned point is kept for :meth:`jacobian` (see _kkt_at), with
+        the sines and cosines for :meth:`points` and the stability check."""
         m, ls = self._m, self.l_s
         theta = theta.copy()
         mu = mu.copy()
-        dx, dy = float(poses[1, 0] - poses[0, 0]), float(poses[1, 1] - poses[0, 1])
+        p = poses.ravel().tolist()
+        dx, dy = p[3] - p[0], p[4] - p[1]
+        maxreduce = np.maximum.reduce
         for _ in range(max_iter):
-            f, kkt = self._kkt_system(theta, float(mu[0]), float(mu[1]), dx, dy)
+            mu0, mu1 = mu.tolist()
+            f, kkt, trig, diag = self._kkt_parts(theta, mu0, mu1, dx, dy)
             af = np.abs(f)
-            if af[:m].max(initial=0.0) + af[m:].max() / ls < tol:
-                self._kkt_cache = (theta, mu, kkt)
+            # f[m:] is finite where f[:m] is (both see theta and mu): Python's max is enough.
+            if maxreduce(af[:m]) + max(af[m], af[m + 1]) / ls < tol:
+                self._kkt_cache = (theta, mu, kkt, trig, diag)
                 return theta, mu
             # LAPACK directly: np.linalg.solve's checks cost more than this tiny solve.
             _, _, step, info = _dgesv(kkt, f)
-            if info != 0 or not np.isfinite(step).all():
+            if info != 0:
                 return None
-            step = -step
-            biggest = np.abs(step[:m]).max(initial=0.0)
+            big = np.abs(step)
+            if not math.isfinite(maxreduce(big)):  # max propagates NaN
+                return None
+            biggest = float(maxreduce(big[:m]))
             if biggest > max_step:  # stay on the branch: limit the angle change
                 step *= max_step / biggest
-            theta[1:-1] += step[:m]
-            mu += step[m:]
+            theta[1:-1] -= step[:m]  # x - s is x + (-s) exactly
+            mu -= step[m:]
         return None
 
     def _kkt_at(self, theta: np.ndarray, mu: np.ndarray) -> np.ndarray:
@@ -261,8 +302,15 @@ class ElasticaModel:
         together), a globalised descent of a softened potential (compliance x 1e4) finds the
         minimum the shape falls into, and Newton polishes it. Raises EquilibriumNotFound."""
         poses = np.asarray(poses, float)
-        theta = self._full_theta(np.asarray(theta0, float)[1:-1], poses)
-        if not (np.isfinite(poses).all() and np.isfinite(theta).all()):
+        p = poses.ravel().tolist()
+        theta = np.empty(self.n - 1)  # _full_theta
+        theta[0] = p[2]
+        theta[-1] = p[5]
+        theta[1:-1] = np.asarray(theta0, float)[1:-1]
+        # A finite sum has finite terms; only a non-finite one needs the elementwise check.
+        if not math.isfinite(sum(p) + float(np.add.reduce(theta))) and not (
+            np.isfinite(poses).all() and np.isfinite(theta).all()
+        ):
             raise EquilibriumNotFound("non-finite poses or warm start")
         mu = np.zeros(2) if mu0 is None else np.asarray(mu0, float)
         found = self._newton_kkt(poses, theta, mu, tol, max_iter, max_step)
@@ -281,7 +329,18 @@ class ElasticaModel:
 
     def _stable(self, theta: np.ndarray, mu: np.ndarray) -> bool:
         """The reduced Hessian is positive definite (its Cholesky factorisation exists)."""
-        _, info = _dpotrf(self._reduced_hessian(theta, mu, self.compliance), lower=1)
+        cached = self._kkt_cache
+        if cached is not None and cached[0] is theta and cached[1] is mu:
+            # :meth:`_reduced_hessian` from the kept sines, cosines and diagonal term
+            sc = cached[3][:, 1:-1]
+            outer = sc[:, :, None] * sc[:, None, :]
+            hess = np.add(outer[0], outer[1], out=outer[0])
+            hess *= self._ls2c
+            hess += self._h_ff
+            hess.reshape(-1)[:: self._m + 1] += cached[4]
+        else:
+            hess = self._reduced_hessian(theta, mu, self.compliance)
+        _, info = _dpotrf(hess.T, 1, 0, 1)  # symmetric: its transpose is itself, no copy
         return info == 0
 
     def solve_from_points(self, poses: np.ndarray, points: np.ndarray) -> Equilibrium:
@@ -298,17 +357,27 @@ class ElasticaModel:
         that each one starts in the basin of the branch. Where the branch ends (a fold) the
         cable snaps, as a quasi-static cable would, to the minimum it falls into."""
         poses = np.asarray(poses, float)
-        start = eq.poses.copy()
+        start = eq.poses  # never modified in place
         change = poses - start
-        substeps = int(
-            np.ceil(
+        dx1, dy1, df1, dx2, dy2, df2 = change.ravel().tolist()
+        if math.isfinite(dx1 + dy1 + df1 + dx2 + dy2 + df2):  # the same maxima on floats
+            substeps = math.ceil(
                 max(
-                    np.abs(change[:, :2]).max() / (0.1 * self.l_s),
-                    np.abs(change[:, 2]).max() / 0.1,
+                    max(abs(dx1), abs(dy1), abs(dx2), abs(dy2)) / (0.1 * self.l_s),
+                    max(abs(df1), abs(df2)) / 0.1,
                     1.0,
                 )
             )
-        )
+        else:  # NaN: numpy's maxima propagate it, as they always did
+            substeps = int(
+                np.ceil(
+                    max(
+                        np.abs(change[:, :2]).max() / (0.1 * self.l_s),
+                        np.abs(change[:, 2]).max() / 0.1,
+                        1.0,
+                    )
+                )
+            )
         for k in range(1, substeps + 1):
             target = start + change * (k / substeps) if k < substeps else poses
             eq = self.solve(target, eq.theta, eq.mu)  # the last multipliers: fewer Newton steps
@@ -323,6 +392,9 @@ class ElasticaModel:
     def stretch(self, eq: Equilibrium) -> float:
         """How far the end constraint is pulled beyond the cable's length, m (> 0: taut and
         pulled; the stiff end spring is then stretched by this much)."""
+        cached = self._stretch_cache
+        if cached is not None and cached[0] is eq and cached[1] is eq.poses and cached[2] is eq.mu:
+            return cached[3]
         d = eq.poses[1, :2] - eq.poses[0, :2]
         u = d / max(math.sqrt(float(d @ d)), 1e-12)
         return float(-self.compliance * eq.mu @ u)
@@ -333,21 +405,25 @@ class ElasticaModel:
         gradient (6,) of :meth:`stretch`."""
         theta, mu, ls = eq.theta, eq.mu, self.l_s
         m = self._m
-        kkt = self._kkt_at(theta, mu)
-        s, c = np.sin(theta), np.cos(theta)
+        cached = self._kkt_cache
+        if cached is not None and cached[0] is theta and cached[1] is mu:
+            kkt, (s, c) = cached[2], cached[3]
+        else:
+            kkt = self._kkt_at(theta, mu)
+            s, c = np.sin(theta), np.cos(theta)
         # dF/dg: only phi1 = theta_0, phi2 = theta_{N-2} and the end points enter F.
+        s0, s1, c0, c1 = float(s[0]), float(s[-1]), float(c[0]), float(c[-1])
         dfdg = self._dfdg_template.copy()
-        dfdg[m, 2], dfdg[m + 1, 2] = -ls * s[0], ls * c[0]
-        dfdg[m, 5], dfdg[m + 1, 5] = -ls * s[-1], ls * c[-1]
+        dfdg[m, 2], dfdg[m + 1, 2] = -ls * s0, ls * c0
+        dfdg[m, 5], dfdg[m + 1, 5] = -ls * s1, ls * c1
         _, _, dz, info = _dgesv(kkt, dfdg)
         if info != 0:
             raise np.linalg.LinAlgError("singular KKT matrix: the equilibrium is at a fold")
-        dz = -dz
         dtheta = self._dtheta_template.copy()
-        dtheta[1:-1] = dz[:m]
-        # c_k = p1 + l_s sum_{i<k} e(theta_i)
-        jx = -ls * (self._lower * s) @ dtheta
-        jy = ls * (self._lower * c) @ dtheta
+        np.negative(dz[:m], out=dtheta[1:-1])
+        # c_k = p1 + l_s sum_{i<k} e(theta_i): (-l_s L sin) @ dtheta, (l_s L cos) @ dtheta
+        jx = np.multiply(self._nls_lower, s) @ dtheta
+        jy = np.multiply(self._ls_lower, c) @ dtheta
         jx[:, 0] += 1.0
         jy[:, 1] += 1.0
         jac = np.empty((2 * self.n, 6))
@@ -355,16 +431,19 @@ class ElasticaModel:
         jac[1::2] = jy
         if not with_stretch:
             return jac
-        d = eq.poses[1, :2] - eq.poses[0, :2]
+        poses = eq.poses
+        d = poses[1, :2] - poses[0, :2]
         dist = max(math.sqrt(float(d @ d)), 1e-12)
         u = d / dist
-        dmu = dz[m:]  # (2, 6)
+        dmu = -dz[m:]  # (2, 6)
         # stretch = -compliance mu.u ; du/dp2 = (I - u u^T)/dist = -du/dp1
         du = np.zeros((2, 6))
         proj = (_EYE2 - u[:, None] * u) / dist
         du[:, 3:5] = proj
         du[:, 0:2] = -proj
-        grad = -self.compliance * (u @ dmu + eq.mu @ du)
+        grad = -self.compliance * (u @ dmu + mu @ du)
+        # stretch(eq) from the same u, kept for the planner's call right after this one
+        self._stretch_cache = (eq, poses, mu, float(-self.compliance * mu @ u))
         return jac, grad
 
 

@@ -130,9 +130,13 @@ class MassSpringPlant(Plant):
         target = checked_target(target, duration)
         steps = max(1, round(duration / self.h))
         p0 = self._poses
-        delta = target - p0
-        d1, d2 = float(delta[0, 2]), float(delta[1, 2])
+        # the angle changes as floats (the same subtraction); the whole difference only where
+        # it is used (more than one step, or a wrapped angle)
+        d1 = float(target[0, 2]) - float(p0[0, 2])
+        d2 = float(target[1, 2]) - float(p0[1, 2])
         wrapped = abs(d1) > math.pi or abs(d2) > math.pi
+        if steps > 1 or wrapped:
+            delta = target - p0
         if wrapped:  # the short way round
             delta[0, 2] = d1 - _TWO_PI * round(d1 / _TWO_PI)
             delta[1, 2] = d2 - _TWO_PI * round(d2 / _TWO_PI)

@@ -55,7 +55,7 @@ class KernelMixin:
         N = self.n
         m = N - 1
         e = np.empty
-        self._l, self._il, self._rho, self._ilc = e(m), e(m), e(m), e(m)
+        self._l, self._il, self._rho = e(m), e(m), e(m)
         self._u, self._P, self._Gt = e((2, m)), e((2, m)), e((2, m))
         self._u_rev = self._u[::-1]
         self._u_a, self._u_b = self._u[:, None, :], self._u[None, :, :]
@@ -69,6 +69,7 @@ class KernelMixin:
         self._gam, self._tau, self._dot = e(N), e(N), e(N)
         self._tau0, self._tau1 = self._tau[:-1], self._tau[1:]
         self._mseg, self._t, self._q, self._z = e(m), e(m), e(m), e(m)
+        self._ilk = e((3, m))  # il times (cc, cc k_l l_s, cc k_d): ilc, c3 and c6 in one product
         self._W = e((2, m))
         self._W_b = self._W[None, :, :]
         self._ome = np.zeros(m + 2)  # segment angular rates, zero-padded (clamps held)
@@ -76,6 +77,7 @@ class KernelMixin:
         self._ome0, self._ome2 = self._ome[:-2], self._ome[2:]
         self._sel = e((2, m))  # elastic segment force dE/dd
         self._cf = [e(m) for _ in range(7)]
+        self._ilc, self._cf[3], self._cf[6] = self._ilk
         self._UU, self._UP, self._SYM, self._T22 = (
             e((2, 2, m)),
             e((2, 2, m)),
@@ -104,28 +106,50 @@ class KernelMixin:
         N = self.n
         m = N - 1
         nBd, nBu = 4 * m, 4 * (m - 1)
-        self._Ball = np.zeros(nBd + 2 * nBu + 2 * N)
+        self._Ball = np.zeros(nBd + 2 * nBu + 2 * N + 1)
+        self._Ball[-1] = 1.0  # the diagonal of the Dirichlet rows (see _init_dirichlet)
         self._Bd = self._Ball[:nBd].reshape(2, 2, m)
         self._Bd00, self._Bd11 = self._Bd[0, 0], self._Bd[1, 1]
+        self._Bd_diag = self._Bd.reshape(4, m)[::3]  # (Bd00, Bd11) as one (2, m) view
         self._Bu = self._Ball[nBd : nBd + nBu].reshape(2, 2, m - 1)
         self._Bl = self._Ball[nBd + nBu : nBd + 2 * nBu].reshape(2, 2, m - 1)
         self._But = self._Bu.transpose(1, 0, 2)
-        self._Bm = self._Ball[nBd + 2 * nBu :]
+        self._Bm = self._Ball[nBd + 2 * nBu : nBd + 2 * nBu + 2 * N]
         self._cm_set: float | None = None
         nd = 2 * N
         self._nd, self._nb = nd, NB
-        self._asm_src, self._asm_dst, self._asm_sgn = assembly_indices(m, N)
+        src, dst, sgn = assembly_indices(m, N)
+        # Bl_j = Bu_j^T: its entries are read from Bu, so Bl itself is never written
+        lo, L = nBd + nBu, m - 1
+        inbl = (src >= lo) & (src < lo + nBu)
+        k = src[inbl] - lo
+        ab, j = np.divmod(k, L)
+        a, b = np.divmod(ab, 2)
+        src[inbl] = nBd + (2 * b + a) * L + j
+        self._asm_src, self._asm_dst, self._asm_sgn = src, dst, sgn
+        self._asm_step: tuple | None = None  # the same with the Dirichlet rows (stepping)
         self._asm_w = np.empty(self._asm_src.size)
         self._band_size = nd * NB
         self._dense_i, self._dense_j, self._dense_src = dense_indices(nd)
         self._ab = np.zeros(self._band_size)  # the last assembled band (flat abT)
+
+    def _init_dirichlet(self, drow_idx: np.ndarray, ddiag_idx: np.ndarray) -> None:
+        """The assembly for a step with the driven DoFs' rows made identity rows (deviation 5):
+        no contributions to those rows, and 1.0 (the last entry of _Ball) on their diagonal.
+        The other entries are the same sums in the same order."""
+        keep = ~np.isin(self._asm_dst, drow_idx)
+        one = np.full(ddiag_idx.size, self._Ball.size - 1)
+        src = np.concatenate([self._asm_src[keep], one])
+        dst = np.concatenate([self._asm_dst[keep], ddiag_idx])
+        sgn = np.concatenate([self._asm_sgn[keep], np.ones(ddiag_idx.size)])
+        self._asm_step = (src, dst, sgn, np.empty(src.size))
 
     def _ensure_geometry(self) -> None:
         if not self._geom_valid:
             np.subtract(self._S1, self._S0, self._D)
             lens = self._l
             np.hypot(self._Dx, self._Dy, lens)
-            self._lmax, self._lmin = lens.max(), lens.min()
+            self._lmax, self._lmin = np.maximum.reduce(lens), np.minimum.reduce(lens)
             self._geom_valid = True
 
     def _consts(self, cm: float, cv: float, cc: float) -> tuple:
@@ -142,6 +166,7 @@ class KernelMixin:
                 cc * self._mkint,
                 cc * kj[1:],
                 cc * kj[:-1],
+                np.array([[cc], [cc * self._klls], [cc * self.k_d]]),
             )
             self._consts_cache[key] = out
         if self._cm_set != cm:
@@ -150,7 +175,14 @@ class KernelMixin:
         return out
 
     def _kernel(
-        self, cm: float, cv: float, cc: float, hs: float, moving: bool, no_compression: bool = False
+        self,
+        cm: float,
+        cv: float,
+        cc: float,
+        hs: float,
+        moving: bool,
+        no_compression: bool = False,
+        dirichlet: bool = False,
     ) -> np.ndarray:
         """At the current (_S, _V) and clamp directions, assemble
 
@@ -163,17 +195,21 @@ class KernelMixin:
 
         ``moving=False`` drops the velocity terms (v = 0). ``no_compression=True`` (Newton
         directions only, never the dynamics) replaces the negative transverse stiffness t/l of
-        compressed springs by 0 in the matrix.
+        compressed springs by 0 in the matrix. ``dirichlet=True`` (a step, after
+        :meth:`_init_dirichlet`) makes the driven DoFs' rows identity rows.
         """
-        kthc, kllsc, kdc, cvkd, mcc, mkintc, kj1c, kj0c = self._consts(cm, cv, cc)
+        kthc, kllsc, kdc, cvkd, mcc, mkintc, kj1c, kj0c, ilk = self._consts(cm, cv, cc)
         self._segment_forces()
-        self._segment_blocks(cc, kthc, kllsc, kdc, cvkd, mcc, mkintc, moving, no_compression)
+        self._segment_blocks(cc, kthc, kllsc, kdc, cvkd, mcc, mkintc, moving, no_compression, ilk)
         self._segment_rhs(hs, cc, kj1c, kj0c, moving)
         # band matrix cm M + D^T B D
-        w = self._asm_w
-        self._Ball.take(self._asm_src, out=w)
-        np.multiply(w, self._asm_sgn, w)
-        ab = np.bincount(self._asm_dst, w, self._band_size)
+        if dirichlet:
+            src, dst, sgn, w = self._asm_step
+        else:
+            src, dst, sgn, w = self._asm_src, self._asm_dst, self._asm_sgn, self._asm_w
+        self._Ball.take(src, out=w)
+        np.multiply(w, sgn, w)
+        ab = np.bincount(dst, w, self._band_size)
         self._ab = ab
         return ab
 
@@ -227,6 +263,7 @@ class KernelMixin:
         mkintc: np.ndarray,
         moving: bool,
         no_compression: bool,
+        ilk: np.ndarray,
     ) -> None:
         """The segment blocks Bd, Bu, Bl of B from the frames of :meth:`_segment_forces`; with
         ``moving``, also w = D v into _W. The coefficients are those of :meth:`_consts`."""
@@ -243,13 +280,17 @@ class KernelMixin:
         mul(u_a, self._P_b, self._UP)
         add(self._UP, self._UPt, SYM)
         ilc = self._ilc
-        mul(il, cc, ilc)
+        both = moving and kdc
+        if both:  # (ilc, c3, c6) = il (cc, kllsc, kdc) in one product
+            mul(il, ilk, self._ilk)
+        else:
+            mul(il, cc, ilc)
+            mul(il, kllsc, c3)
         mul(rho, kthc, c1)
         mul(t, ilc, c2)
         if no_compression:
             np.maximum(c2, 0.0, out=c2)
         add(c2, c1, c2)
-        mul(il, kllsc, c3)
         sub(c3, c1, c3)
         W = self._W
         if moving:
@@ -268,19 +309,17 @@ class KernelMixin:
         mul(UU, c3, Bd)
         mul(SYM, c5, T22)
         add(Bd, T22, Bd)
-        if moving and kdc:
-            mul(il, kdc, c6)
+        if both:
             mul(W, c6, t2m)
             mul(u_a, self._t2m_b, T22)
             add(Bd, T22, Bd)
-        add(self._Bd00, c2, self._Bd00)
-        add(self._Bd11, c2, self._Bd11)
+        add(self._Bd_diag, c2, self._Bd_diag)  # Bd00 and Bd11
         # Bu_j = -cc k_{j+1} gt_j gt_{j+1}^T: the joint between segments j and j+1
         Gt, Bu = self._Gt, self._Bu
         mul(P, il, Gt)
         mul(self._Gt_a, self._Gt_b, Bu)
         mul(Bu, mkintc, Bu)
-        np.copyto(self._Bl, self._But)
+        # Bl = Bu^T is read from Bu by the assembly (_init_band)
 
     def _segment_rhs(
         self, hs: float, cc: float, kj1c: np.ndarray, kj0c: np.ndarray, moving: bool

@@ -33,6 +33,7 @@ class SteppingMixin:
         self._V_save = [np.empty((2, N)) for _ in range(self.max_substep_depth + 1)]
         self._ddofs = np.concatenate([np.arange(2 * self._kA), np.arange(nd - 2 * self._kB, nd)])
         self._drow_idx, self._ddiag_idx = dirichlet_indices(self._ddofs, nd)
+        self._init_dirichlet(self._drow_idx, self._ddiag_idx)
 
     def step(self, poses: np.ndarray | None = None) -> None:
         """Advance one step h. ``poses`` (2, 3): where the end-effectors are at t + h (default:
@@ -90,7 +91,9 @@ class SteppingMixin:
     def _advance(self, h: float) -> None:
         """Eqs. 17-21 over h towards the driven targets already set."""
         S, V = self._S, self._V
-        ab = self._kernel(1.0, h, h * h, h, True)
+        banded = self.solver == "banded"
+        # banded: the Dirichlet rows are made in the assembly (CG never reads those rows)
+        ab = self._kernel(1.0, h, h * h, h, True, dirichlet=banded)
         b = self._bvec
         if self._fext is not None:
             b += h * self._fext_il
@@ -100,9 +103,7 @@ class SteppingMixin:
         np.multiply(t2N, 1.0 / h, t2N)
         np.subtract(t2N, V, t2N)
         np.copyto(self._bT, t2N, where=self._Dmask)
-        if self.solver == "banded":
-            ab[self._drow_idx] = 0.0
-            ab[self._ddiag_idx] = 1.0
+        if banded:
             _, _, x, info = _dgbsv(BW, BW, ab.reshape(self._nd, self._nb).T, b, 1, 1)
             if info != 0:
                 raise SolveFailure(f"banded LU: singular system matrix (dgbsv info {info})")
@@ -115,6 +116,6 @@ class SteppingMixin:
         np.subtract(self._S1, self._S0, self._D)
         lens = self._l
         np.hypot(self._Dx, self._Dy, lens)
-        self._lmax, self._lmin = lens.max(), lens.min()
+        self._lmax, self._lmin = np.maximum.reduce(lens), np.minimum.reduce(lens)
         self._geom_valid = True
         self.time += h
