@@ -8,13 +8,14 @@
 - reproduce: `mjcable reproduce --model mass-spring --out DIR` as the user runs it (a fresh
   process; every shipped task with both planners, plots and report, 2 workers), timed end to
   end, the median of 3 (the issue's target: under 15 s on a 2-core machine);
-- engines: the same batch (every shipped task with `equilibrium` on mass-spring, 2 workers) on
+- engines: one batch - the 208 tasks of the published reconfig-mass-spring set with
+  `equilibrium` on mass-spring, with the oracle, as `mjcable benchmark` runs them, 2 workers - on
   the local engine and on a private Ray instance, one after the other: wall times, their ratio,
   and each engine's overhead per run (wall x workers minus the runs' own wall time, per run);
 - benchmark: the published benchmark as `mjcable benchmark` runs it (every run with the oracle),
   on the three plants with the paper's two planners - `mass-spring` on reconfig-mass-spring,
-  `mujoco` and `mujoco-iiwa` on reconfig-chain, 2 workers - on the local engine, then on Ray:
-  wall time per plant and in all, the ratio, and the overhead per run. Long (tens of minutes).
+  `mujoco` and `mujoco-iiwa` on reconfig-chain, 2 workers, local engine: wall time, run time per
+  plant and the overhead per run. Long (tens of minutes).
 """
 
 from __future__ import annotations
@@ -175,41 +176,18 @@ def format_reproduce(r: dict[str, Any]) -> str:
     )
 
 
-def bench_engines(tasks: Path | None = None, workers: int = 2) -> list[dict[str, Any]]:
+def bench_engines(workers: int = 2) -> list[dict[str, Any]]:
     """Wall time of one batch on each engine (see the module docstring)."""
-    from mjcable.core.task import find_tasks
-    from mjcable.experiments.batch import Job, run_batch
-
-    jobs = [
-        Job(str(p), "mass-spring", "equilibrium")
-        for p in find_tasks(tasks or resources.tasks_dir())
-    ]
-    rows = []
-    for engine in ("local", "ray"):
-        with tempfile.TemporaryDirectory() as out:
-            start = time.perf_counter()
-            try:
-                results = run_batch(
-                    jobs, Path(out), workers=workers, plots=False, quiet=True, engine=engine
-                )
-            except Exception as exc:  # noqa: BLE001 - a benchmark reports, never stops
-                rows.append({"engine": engine, "error": f"{type(exc).__name__}: {exc}"})
-                continue
-            wall = time.perf_counter() - start
-        own = sum(r.get("wall_time_s", 0.0) for r in results)
-        rows.append(
-            {
-                "engine": engine,
-                "runs": len(results),
-                "wall_s": wall,
-                "overhead_per_run_s": (wall * workers - own) / len(results),
-            }
-        )
-    return rows
+    return bench_benchmark(
+        engines=("local", "ray"),
+        workers=workers,
+        planners=("equilibrium",),
+        sets=(("reconfig-mass-spring", ("mass-spring",)),),
+    )
 
 
 def format_engine_rows(rows: list[dict[str, Any]]) -> str:
-    lines = ["engines (every shipped task, equilibrium, mass-spring, 2 workers)"]
+    lines = ["engines (reconfig-mass-spring, equilibrium, mass-spring, oracle, 2 workers)"]
     for r in rows:
         if "error" in r:
             lines.append(f"  {r['engine']:<6} failed: {r['error']}")
@@ -232,7 +210,10 @@ BENCHMARK_SETS = (
 
 
 def bench_benchmark(
-    engines: tuple[str, ...] = ("local", "ray"), workers: int = 2, planners=("paper", "equilibrium")
+    engines: tuple[str, ...] = ("local",),
+    workers: int = 2,
+    planners: tuple[str, ...] = ("paper", "equilibrium"),
+    sets: tuple[tuple[str, tuple[str, ...]], ...] = BENCHMARK_SETS,
 ) -> list[dict[str, Any]]:
     """One row per engine: the published benchmark's runs (see the module docstring) as one
     batch with the oracle, its wall time, each plant's summed run time and the overhead per run
@@ -241,12 +222,12 @@ def bench_benchmark(
     from mjcable.experiments.benchmark import make_jobs, read_task_info
     from mjcable.plants import check_plant_resources
 
-    for _, models in BENCHMARK_SETS:  # e.g. the arms' model on disk, before anything runs
+    for _, models in sets:  # e.g. the arms' model on disk, before anything runs
         for model in models:
             check_plant_resources(model)
     config = {"plant_options": {}}
     jobs = []
-    for name, models in BENCHMARK_SETS:
+    for name, models in sets:
         infos = [
             read_task_info(p)
             for p in sorted((resources.benchmarks_dir() / name / "tasks").glob("*.toml"))
@@ -281,9 +262,14 @@ def bench_benchmark(
     return rows
 
 
-def format_benchmark_rows(rows: list[dict[str, Any]], planners=("paper", "equilibrium")) -> str:
-    sets = "; ".join(f"{name} on {', '.join(models)}" for name, models in BENCHMARK_SETS)
-    lines = [f"published benchmark ({sets}; planners {', '.join(planners)}; 2 workers, oracle)"]
+def format_benchmark_rows(
+    rows: list[dict[str, Any]],
+    planners: tuple[str, ...] = ("paper", "equilibrium"),
+    sets: tuple[tuple[str, tuple[str, ...]], ...] = BENCHMARK_SETS,
+) -> str:
+    named = "; ".join(f"{name} on {', '.join(models)}" for name, models in sets)
+    lines = [f"published benchmark ({named}; planners {', '.join(planners)}; 2 workers, oracle)"]
+    lines.append("  (30 min asked on 2 cores, local engine)")
     for r in rows:
         if "error" in r:
             lines.append(f"  {r['engine']:<6} failed: {r['error']}")
