@@ -41,3 +41,11 @@ class QuasiStaticPlant(Plant):
 
     def diagnostics(self):
         return {}
+
+
+class NoStaticsPlant(QuasiStaticPlant):
+    """The same plant without a quasi-static model of its own to offer the oracle (as
+    `mujoco-flex`)."""
+
+    def statics(self):
+        return None

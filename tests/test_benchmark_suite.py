@@ -177,3 +177,18 @@ def test_benchmark_lists_are_checked_first_and_named(tmp_path, capsys):
     assert "--mismatch-scatter: expected fractions below 1" in capsys.readouterr().err
     assert main([*base, "--mismatch-seeds", "1"]) == 2
     assert "--mismatch-seeds: only with --mismatch-scatter" in capsys.readouterr().err
+
+
+def test_a_plant_without_statics_gets_no_oracle():
+    # Another model's optimum is no bound for this plant: the oracle says so instead of a number.
+    from mjcable.core.task import load_task
+    from mjcable.experiments.pipeline import execute
+    from mjcable.runner import RunConfig
+
+    task = load_task(TASKS / "bideform-tc1.toml")
+    with_statics = execute(task, RunConfig(model="mass-spring"), oracle=True)
+    assert with_statics.summary["oracle_best"]["e_mean_mm"] < 0.01
+    without = execute(task, RunConfig(model="qs_plant:NoStaticsPlant"), oracle=True).summary
+    assert math.isnan(without["oracle_best"]["e_mean_mm"])
+    assert "has no quasi-static model" in without["oracle_best"]["reason"]
+    assert without["success"] and without["success_rule"] == "absolute"

@@ -42,18 +42,27 @@ def execute(
     """Run `task` and complete its summary with the error bounds and the verdict. With
     `oracle`, the oracle's best on the plant's statics is computed for every run (the
     benchmark's gap to it), not only where the plant differs from the planner's model."""
-    from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
+    from mjcable.cables.shape_model import EquilibriumNotFound
     from mjcable.experiments.oracle import best_error, error_bounds
 
     result = run_task(task, config, progress=progress, frame_sink=frame_sink)
     summary = result.summary
     summary.update(error_bounds(task, result.statics))
     if oracle and "oracle_best" not in summary:
-        model = result.statics or ElasticaModel(task.cable.points, task.cable.segment_length)
-        try:
-            summary["oracle_best"] = best_error(task, model)
-        except EquilibriumNotFound as exc:
-            summary["oracle_best"] = {"e_mean_mm": math.nan, "reason": f"no equilibrium: {exc}"}
+        # On the plant's own statics only: another model's optimum is no bound for this plant.
+        if result.statics is None:
+            summary["oracle_best"] = {
+                "e_mean_mm": math.nan,
+                "reason": f"the {config.model} plant has no quasi-static model (statics)",
+            }
+        else:
+            try:
+                summary["oracle_best"] = best_error(task, result.statics)
+            except EquilibriumNotFound as exc:
+                summary["oracle_best"] = {
+                    "e_mean_mm": math.nan,
+                    "reason": f"no equilibrium: {exc}",
+                }
     judge(summary, task)
     return result
 
