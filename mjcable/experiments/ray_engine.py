@@ -52,13 +52,15 @@ def run_on_ray(
     started_here = not ray.is_initialized()
     if started_here:
         options: dict[str, Any] = {
-            "runtime_env": {"env_vars": env},
             "include_dashboard": False,
             "log_to_driver": False,
             "configure_logging": False,
         }
         if address:
+            # Another machine's workers need the environment; a runtime env costs every worker
+            # its setup, so a private instance (whose workers inherit this process's) has none.
             options["address"] = address
+            options["runtime_env"] = {"env_vars": env}
         else:
             options["num_cpus"] = workers
         try:
