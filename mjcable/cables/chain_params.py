@@ -154,14 +154,7 @@ class ChainParams:
     def from_cable(cls, cable: Any, **overrides: Any) -> ChainParams:
         """Physical parameters from a :class:`~mjcable.core.task.Cable`, the rest from
         `overrides`."""
-        base = dict(
-            length=cable.length,
-            diameter=cable.diameter,
-            youngs_modulus=cable.youngs_modulus,
-            linear_density=cable.linear_density,
-        )
-        base.update(overrides)
-        return cls(**base)
+        return cls(**{**cable.material(), **overrides})
 
     @classmethod
     def from_task(cls, task: Any, **overrides: Any) -> ChainParams:

@@ -127,14 +127,7 @@ class RodParams:
 
     @classmethod
     def from_cable(cls, cable: Any, **overrides: Any) -> RodParams:
-        base = dict(
-            length=cable.length,
-            diameter=cable.diameter,
-            youngs_modulus=cable.youngs_modulus,
-            linear_density=cable.linear_density,
-        )
-        base.update(overrides)
-        return cls(**base)
+        return cls(**{**cable.material(), **overrides})
 
     @classmethod
     def from_task(cls, task: Task, **overrides: Any) -> RodParams:

@@ -73,6 +73,15 @@ class Cable:
         """Continuum E*I in N m^2."""
         return self.youngs_modulus * self.second_moment
 
+    def material(self) -> dict[str, float]:
+        """The physical parameters a MuJoCo cable is built from (length, diameter, E, density)."""
+        return {
+            "length": self.length,
+            "diameter": self.diameter,
+            "youngs_modulus": self.youngs_modulus,
+            "linear_density": self.linear_density,
+        }
+
 
 @dataclass(frozen=True)
 class PlantMismatch:

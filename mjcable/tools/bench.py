@@ -176,30 +176,15 @@ def format_reproduce(r: dict[str, Any]) -> str:
     )
 
 
+#: The `engines` target's batch: the mass-spring set with `equilibrium` (long enough that a Ray
+#: instance's start-up is a small part of it).
+ENGINE_SETS = (("reconfig-mass-spring", ("mass-spring",)),)
+ENGINE_PLANNERS = ("equilibrium",)
+
+
 def bench_engines(workers: int = 2) -> list[dict[str, Any]]:
     """Wall time of one batch on each engine (see the module docstring)."""
-    return bench_benchmark(
-        engines=("local", "ray"),
-        workers=workers,
-        planners=("equilibrium",),
-        sets=(("reconfig-mass-spring", ("mass-spring",)),),
-    )
-
-
-def format_engine_rows(rows: list[dict[str, Any]]) -> str:
-    lines = ["engines (reconfig-mass-spring, equilibrium, mass-spring, oracle, 2 workers)"]
-    for r in rows:
-        if "error" in r:
-            lines.append(f"  {r['engine']:<6} failed: {r['error']}")
-        else:
-            lines.append(
-                f"  {r['engine']:<6} {r['runs']} runs in {r['wall_s']:.1f} s wall, overhead "
-                f"{r['overhead_per_run_s']:.2f} s per run"
-            )
-    walls = {r["engine"]: r.get("wall_s") for r in rows}
-    if walls.get("local") and walls.get("ray"):
-        lines.append(f"  ray / local wall time: {walls['ray'] / walls['local']:.2f}")
-    return "\n".join(lines) + "\n"
+    return bench_benchmark(("local", "ray"), workers, ENGINE_PLANNERS, ENGINE_SETS)
 
 
 #: (published benchmark, plants) of the `benchmark` target: each set on the plants it was made for.
@@ -269,7 +254,6 @@ def format_benchmark_rows(
 ) -> str:
     named = "; ".join(f"{name} on {', '.join(models)}" for name, models in sets)
     lines = [f"published benchmark ({named}; planners {', '.join(planners)}; 2 workers, oracle)"]
-    lines.append("  (30 min asked on 2 cores, local engine)")
     for r in rows:
         if "error" in r:
             lines.append(f"  {r['engine']:<6} failed: {r['error']}")
@@ -303,7 +287,7 @@ def run_benchmarks(what: list[str]) -> int:
     if "reproduce" in what:
         out.write("\n" + format_reproduce(bench_reproduce()))
     if "engines" in what:
-        out.write("\n" + format_engine_rows(bench_engines()))
+        out.write("\n" + format_benchmark_rows(bench_engines(), ENGINE_PLANNERS, ENGINE_SETS))
     if "benchmark" in what:
         out.write("\n" + format_benchmark_rows(bench_benchmark()))
     return 0
