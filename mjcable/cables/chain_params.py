@@ -12,9 +12,16 @@ The paper's torsion spring is k_b = 3 * Y * pi * d^4 / 64 / l_s (eq. 35, Y = E, 
 the spacing of its N points); "paper" uses the same factor 3 with the chain's joint spacing in
 place of l_s. "continuum" is the discretisation of a continuum rod (moment = EI * curvature,
 curvature = joint angle / l_j), so a chain with it converges to the elastica as M grows.
-Each joint's k_j is multiplied by ``joint_factors[j]`` (per-joint mismatch). MuJoCo's ball
-joint spring is isotropic: the same k_j resists in-plane bending, out-of-plane bending and
-twist (a real rod has twist stiffness GJ = EI / (1 + nu), about 0.77 EI; irrelevant in-plane).
+Each joint's k_j is multiplied by ``joint_factors[j]`` (per-joint mismatch).
+
+Torsion. A round rod's twist rigidity is GJ = EI / (1 + nu) (J = 2 I, G = E / (2 (1 + nu))),
+so each joint's twist spring is k_t = k_j / (1 + nu), ``poisson_ratio`` nu = 0.3 by default
+(PVC and polyethylene cable jackets are 0.3-0.4; an elastomer is near 0.5). MuJoCo's ball-joint
+spring is isotropic (the torque is -k times the joint's rotation vector in the child's frame),
+so the joints get k_j and :class:`mjcable.cables.twist.TwistSprings` adds (k_j - k_t) times the
+rotation vector's component along the capsule before every step: bending about either axis
+resists with k_j and twist with k_t, the diagonal stiffness of a discrete Cosserat rod. In the
+plane (hinge chain) there is no twist.
 
 End treatment (where the gripper's clamp sits):
 
@@ -53,6 +60,33 @@ import numpy as np
 
 BENDING_LAWS = ("continuum", "paper")
 END_TREATMENTS = ("paper", "corrected", "grasp")
+#: Which geoms of the chain touch the table: a sphere of the cable's radius at each free node
+#: (nodes 2 .. M - 2; nodes 0, 1, M - 1 and M lie on the held end capsules, which the grippers
+#: place), or every capsule (each lies on two contacts, its end caps, so each joint carries two
+#: coincident contacts, and the held capsules push on the grippers).
+TABLE_CONTACTS = ("nodes", "capsules")
+
+#: Sliding friction between the cable and the table (a PVC or rubber jacket on a wooden or
+#: laminate table top is 0.3-0.6; the friction study in the README measures 0 to 0.6).
+DEFAULT_FRICTION = 0.3
+#: solimp of the cable-table contacts, on both geoms (MuJoCo mixes the two geoms' values).
+#: MuJoCo's friction is soft: a resting cable whose elastic forces lean on friction slides at
+#: a speed proportional to the regularisation (1 - d) / d times the time constant. d = 0.99
+#: (MuJoCo's default 0.9-0.95) cut that creep 7x (bideform-tc3, 0.16 -> 0.022 mm/s); d = 0.995
+#: or impratio 10-30 made the Newton solver slow (half the speed) and the cable slide more.
+CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
+#: Physics steps: on the table 4 ms (contacts cost most of a step; the joints' springs, capped
+#: at ~100 rad/s by the armature, are stable there; the end-2 weld's time constant is two steps,
+#: and at 5 ms the table's friction, dragged by a gripper at the planners' speed bounds, opened it
+#: to 0.12 % of l_s on bmdeform-tc1, at 4 ms 0.05 %), floating 2 ms.
+TABLE_TIMESTEP = 0.004
+FLOATING_TIMESTEP = 0.002
+
+
+def default_timestep(on_table: bool) -> float:
+    """The physics step a chain plant takes unless told: TABLE_TIMESTEP or FLOATING_TIMESTEP."""
+    return TABLE_TIMESTEP if on_table else FLOATING_TIMESTEP
+
 
 #: Frequency of the first clamped-clamped bending mode: omega_1 = BETA1**2 sqrt(EI/(rho L^4)).
 _BETA1 = 4.730040744862704
@@ -99,7 +133,13 @@ class ChainParams:
     #: when conaffinity is 0.
     contype: int = 0
     conaffinity: int = 0
-    friction: float = 0.3  # sliding friction of the capsules (used only with contacts)
+    friction: float = DEFAULT_FRICTION  # sliding friction of the capsules (used only with contacts)
+    #: See TABLE_CONTACTS.
+    table_contacts: str = "nodes"
+    #: solimp of the cable's table contacts (the table gets the same, see CONTACT_SOLIMP).
+    contact_solimp: tuple[float, ...] = CONTACT_SOLIMP
+    #: nu: the twist springs are k_j / (1 + nu), see the module docstring.
+    poisson_ratio: float = 0.3
     #: Weld time constant (s) and solimp; MuJoCo raises the time constant to 2 * timestep.
     weld_timeconst: float = 1e-4
     weld_solimp: tuple[float, ...] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
@@ -133,6 +173,14 @@ class ChainParams:
                     "ChainParams.grasp_length: expected 0 < grasp_length < L/2 and segments >= 4,"
                     f" got {g!r} with {self.segments} segments"
                 )
+        if self.table_contacts not in TABLE_CONTACTS:
+            raise ValueError(
+                f"ChainParams.table_contacts: expected one of {', '.join(TABLE_CONTACTS)}, "
+                f"got {self.table_contacts!r}"
+            )
+        nu = self.poisson_ratio
+        if not (isinstance(nu, (int, float)) and math.isfinite(nu) and -1.0 < nu <= 0.5):
+            raise ValueError(f"ChainParams.poisson_ratio: expected -1 < nu <= 0.5, got {nu!r}")
         for name in ("damping", "armature"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0):
@@ -231,6 +279,11 @@ class ChainParams:
         return k
 
     @property
+    def twist_stiffness(self) -> np.ndarray:
+        """(M-1,) k_t = k_j / (1 + nu) in N m / rad (GJ / l_j for a round rod)."""
+        return self.joint_stiffness / (1.0 + self.poisson_ratio)
+
+    @property
     def rest_angle_array(self) -> np.ndarray:
         """(M-1,) rest angles in rad."""
         return np.broadcast_to(np.asarray(self.rest_angles, dtype=float), (self.joints,)).copy()
@@ -274,6 +327,8 @@ class ChainParams:
             "joint_spacing_m": self.joint_spacing,
             "joint_stiffness_Nm_per_rad": float(np.mean(k)),
             "joint_stiffness_min_max": [float(k.min()), float(k.max())],
+            "twist_stiffness_Nm_per_rad": float(np.mean(self.twist_stiffness)),
+            "poisson_ratio": self.poisson_ratio,
             "joint_damping_Nms_per_rad": float(np.mean(self.joint_damping)),
             "joint_armature_kgm2": self.joint_armature,
             "rest_angle_rad": float(np.mean(self.rest_angle_array)),

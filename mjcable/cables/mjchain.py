@@ -191,17 +191,34 @@ def _add_capsules(
                 armature=armature,
             )
             joints.append(jname)
+        capsule_touches = p.table_contacts == "capsules"
         body.add_geom(
             name=f"{prefix}_g{k}",
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
             fromto=[0.0, 0.0, 0.0, float(lengths[k]), 0.0, 0.0],
             size=[radius, 0.0, 0.0],
             mass=p.linear_density * lengths[k],
-            contype=p.contype,
-            conaffinity=p.conaffinity,
+            contype=p.contype if capsule_touches else 0,
+            conaffinity=p.conaffinity if capsule_touches else 0,
             friction=[p.friction, 0.005, 0.0001],
+            solimp=list(p.contact_solimp),
             rgba=list(rgba),
         )
+        # Nodes 1 and M - 1 are fixed in the held end capsules: the grippers place them, and a
+        # contact there would push on a gripper (on an arm: jolts of 16 N, measured).
+        if 2 <= k <= p.segments - 2 and not capsule_touches and (p.contype or p.conaffinity):
+            body.add_geom(  # the node's contact with the table (its mass is the capsule's)
+                name=f"{prefix}_c{k}",
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[radius, 0.0, 0.0],
+                mass=0.0,
+                contype=p.contype,
+                conaffinity=p.conaffinity,
+                friction=[p.friction, 0.005, 0.0001],
+                solimp=list(p.contact_solimp),
+                group=3,
+                rgba=list(rgba),
+            )
         sname = f"{prefix}_n{k}"
         body.add_site(name=sname, pos=[0.0, 0.0, 0.0], size=[0.6 * radius, 0, 0], group=4)
         sites.append(sname)
