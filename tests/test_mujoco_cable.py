@@ -33,6 +33,8 @@ CABLE = {
     "linear_density": 0.02,
 }
 STRAIGHT = np.column_stack([np.linspace(0.0, L, N), np.zeros(N)])
+#: The fast idealisation: hinges about the plane normal, floating, the paper's end capsules.
+HINGE = {"planar": True, "on_table": False, "end_treatment": "paper"}
 
 
 def make_task(initial: np.ndarray, plant: dict | None = None):
@@ -250,7 +252,7 @@ def test_rest_angles_and_joint_factors():
 
 def test_plant_protocol_and_registry():
     task = make_task(CURVED)
-    plant = make_plant("mujoco", task)
+    plant = make_plant("mujoco", task, **HINGE)
     assert isinstance(plant, MujocoCablePlant) and isinstance(plant, Plant)
     np.testing.assert_array_equal(plant.poses(), poses_from_shape(CURVED))
     m = plant.measure()
@@ -288,7 +290,7 @@ def _hold(plant, seconds: float) -> None:
 
 
 def test_holds_the_straight_task_at_rest():
-    plant = MujocoCablePlant(make_task(STRAIGHT))
+    plant = MujocoCablePlant(make_task(STRAIGHT), **HINGE)
     _hold(plant, 1.0)
     assert np.abs(plant.measure() - STRAIGHT).max() < 1e-9
     assert plant.diagnostics()["max_plane_deviation_m"] < 1e-9
@@ -297,17 +299,17 @@ def test_holds_the_straight_task_at_rest():
 def test_holds_a_curved_equilibrium_when_the_chain_is_the_tasks_model():
     # With M = N - 1 capsules of length l_s, "paper" ends and the continuum law the chain *is*
     # the N-point model the task's shape is an equilibrium of: it stays put (micrometres).
-    plant = MujocoCablePlant(make_task(CURVED), segments=N - 1)
+    plant = MujocoCablePlant(make_task(CURVED), segments=N - 1, **HINGE)
     _hold(plant, 1.5)
     assert np.abs(plant.measure() - CURVED).max() < 5e-5
     # A finer chain settles nearer the continuum elastica: ~8 mm from the 10-point shape.
-    fine = MujocoCablePlant(make_task(CURVED), segments=20)
+    fine = MujocoCablePlant(make_task(CURVED), segments=20, **HINGE)
     _hold(fine, 1.5)
     assert 1e-3 < np.abs(fine.measure() - CURVED).max() < 0.02
 
 
 def test_ideal_grippers_move_the_ends_exactly_and_the_cable_stays_in_plane():
-    plant = MujocoCablePlant(make_task(CURVED))
+    plant = MujocoCablePlant(make_task(CURVED), **HINGE)
     g0 = plant.poses()
     g1 = g0 + np.array([[0.03, -0.02, 0.25], [-0.05, 0.04, -0.3]])
     for i in range(1, 101):
@@ -341,7 +343,7 @@ def test_angles_go_the_short_way_round():
 
 def test_on_table_rests_in_its_plane_with_friction():
     task = make_task(CURVED)
-    plant = MujocoCablePlant(task, on_table=True, friction=0.5)
+    plant = MujocoCablePlant(task, friction=0.5)
     g0 = plant.poses()
     _hold(plant, 0.2)
     rest = plant.measure()
@@ -396,10 +398,10 @@ def test_a_diverged_state_is_reported():
 
 
 def test_plant_mismatch_reaches_the_joints():
-    nominal = MujocoCablePlant(make_task(CURVED))
+    nominal = MujocoCablePlant(make_task(CURVED), **HINGE)
     _hold(nominal, 1.0)
     task = make_task(CURVED, {"natural_curvature": 0.1, "bending_scale": 1.5})
-    plant = MujocoCablePlant(task)
+    plant = MujocoCablePlant(task, **HINGE)
     model, h = plant.model, plant.handles
     k = plant.params.joint_stiffness
     assert k[0] == pytest.approx(1.5 * plant.params.bending_rigidity / (L / 20))
@@ -414,7 +416,7 @@ def test_plant_mismatch_reaches_the_joints():
     _hold(plant, 1.0)
     assert np.abs(plant.measure() - nominal.measure()).max() < 1e-4
     # ... a scatter of the joint stiffnesses does.
-    scattered = MujocoCablePlant(make_task(CURVED, {"stiffness_scatter": 0.5, "seed": 1}))
+    scattered = MujocoCablePlant(make_task(CURVED, {"stiffness_scatter": 0.5, "seed": 1}), **HINGE)
     _hold(scattered, 1.0)
     assert np.abs(scattered.measure() - nominal.measure()).max() > 1e-3
 
@@ -464,9 +466,10 @@ def test_grasp_end_treatment_holds_l_s_in_each_gripper():
         ChainParams(0.7, 0.004, 100e6, 0.02, end_treatment="grasp", grasp_length=0.4)
 
 
-def test_planar_chain_stays_in_plane_where_ball_joints_buckle_out_of_it():
-    """A straight floating cable pushed together by 0.1 m: with ball joints it buckles out of
-    its plane (0.13 m measured); the default hinges keep it there and it buckles in-plane."""
+def test_only_hinges_hold_a_floating_chain_in_its_plane():
+    """A straight floating cable, its joints nudged at random (1 mrad/s), pushed together by
+    0.1 m: with ball joints nothing brings it back to its plane (0.2 mm off it measured);
+    hinges keep it there. On the table, gravity and contact do (test below)."""
     from conftest import TASKS
 
     from mjcable.core.geometry import poses_from_shape
@@ -477,14 +480,16 @@ def test_planar_chain_stays_in_plane_where_ball_joints_buckle_out_of_it():
     assert np.ptp(task.initial[:, 1]) < 1e-9
     deviation = {}
     for planar in (True, False):
-        plant = MujocoCablePlant(task, planar=planar)
+        plant = MujocoCablePlant(task, planar=planar, on_table=False, end_treatment="paper")
+        dofs = plant._ball_dofs
+        plant.data.qvel[dofs] = 1e-3 * np.random.default_rng(0).standard_normal(dofs.size)
         poses = poses_from_shape(task.initial)
         target = poses + [[0, 0, 0], [-0.1, 0, 0]]
         for k in range(1, 201):
             plant.move(poses + (target - poses) * k / 200, 0.01)
         deviation[planar] = plant.diagnostics()["max_plane_deviation_m"]
     assert deviation[True] < 1e-6
-    assert deviation[False] > 0.01
+    assert deviation[False] > 1e-4
 
 
 def _chain_to_a_raised_gripper(end_pitch: bool):

@@ -86,10 +86,30 @@ def test_scene_builds(iiwa):
         assert m.site(f"{arm}/tcp").id >= 0
         assert m.site(f"{arm}/attachment_site").id >= 0
     assert m.nu == 14  # the Menagerie's position actuators, 7 per arm
-    hinge = mujoco.mjtJoint.mjJNT_HINGE
-    assert all(m.jnt_type[m.joint(j).id] == hinge for j in plant.handles.joints)  # planar
+    # The default cable: ball joints, lying on the table (gravity, no compensation), node
+    # spheres touching the table, half-length end capsules ("corrected" ends).
+    ball = mujoco.mjtJoint.mjJNT_BALL
+    assert all(m.jnt_type[m.joint(j).id] == ball for j in plant.handles.joints)
     assert m.opt.gravity[2] < 0 and m.body_gravcomp[m.body("arm1/link4").id] == 1.0
     assert len(plant.handles.bodies) == 20
+    cable = [m.body(b).id for b in plant.handles.bodies]
+    assert all(m.body_gravcomp[b] == 0.0 for b in cable)
+    table = m.geom("table").id
+    touching = [
+        g
+        for g in range(m.ngeom)
+        if m.geom_contype[g] & m.geom_conaffinity[table] and m.geom_bodyid[g] in cable
+    ]
+    sphere = mujoco.mjtGeom.mjGEOM_SPHERE
+    assert [int(m.geom_bodyid[g]) for g in touching] == cable[2:-1]  # nodes 2 .. M - 2
+    assert all(m.geom_type[g] == sphere for g in touching)
+    length = plant.task.cable.length
+    full = length / 19  # corrected ends: L / (M - 1) between joints, half of it at each end
+    capsules = [m.geom(f"cable_g{k}").id for k in range(20)]
+    half_lengths = m.geom_size[capsules, 1]  # a capsule's size[1] is half its length
+    np.testing.assert_allclose(half_lengths[[0, -1]], full / 4, rtol=1e-9)
+    np.testing.assert_allclose(half_lengths[1:-1], full / 2, rtol=1e-9)
+    assert sum(2 * half_lengths) == pytest.approx(length)
     # The cable ends are held at the tcps: root in arm 1's gripper, tip welded to arm 2's.
     pts = plant.measure()
     assert np.allclose(pts[[0, -1]], plant.task.initial[[0, -1]], atol=1e-6)
@@ -233,7 +253,7 @@ def test_small_move_tracks_within_limits_arms_apart(iiwa):
 def test_unreachable_target_raises(iiwa):
     """Carry the whole cable along +x at 0.1 m/s: end 2 leaves arm 2's reach (~0.69 m from
     its base at x = 0.5) first, well before end 1 leaves arm 1's."""
-    plant = _plant(iiwa)
+    plant = _plant(iiwa, planar=True, on_table=False)  # no table to drag the cable over
     target = plant.commanded() + np.array([[0.8, 0.0, 0.0], [0.8, 0.0, 0.0]])
     with pytest.raises(PlantFailure, match=r"unreachable: end 2 target .*residual") as info:
         _ramp(plant, target, 8.0)

@@ -1,5 +1,6 @@
 """The published benchmark sets are what the generator makes: a sample of each set regenerated
-from its seed, byte for byte (the whole set takes about 30 s to make; see benchmarks/README.md)."""
+from its seed, the same to rounding (the whole set takes about 30 s to make; see
+benchmarks/README.md)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import REPO
 
-from mjcable.core.task import SETUPS, find_tasks, task_to_toml
+from mjcable.core.task import SETUPS, find_tasks, task_to_toml, tomllib
 from mjcable.experiments import benchgen
 
 SETS = {"reconfig-mass-spring": ("mass-spring", 1), "reconfig-chain": ("mujoco", 2)}
@@ -31,7 +32,30 @@ def test_a_published_set_is_its_generator_output(name):
             "# Made by `mjcable make-benchmark` (mjcable/experiments/benchgen/).\n"
             + task_to_toml(made.task)
         )
-        assert (folder / f"{task_name}.toml").read_text() == expected
+        _assert_same_toml((folder / f"{task_name}.toml").read_text(), expected)
+
+
+def _assert_same_toml(published: str, made: str) -> None:
+    """The same header, keys, strings and whole numbers, and floats equal to 1e-9 relative:
+    OpenBLAS picks its kernels by CPU, so the last bits of a regenerated shape vary by machine."""
+    assert published.splitlines()[0] == made.splitlines()[0]
+
+    def same(a, b, where):
+        assert type(a) is type(b), where
+        if isinstance(a, dict):
+            assert a.keys() == b.keys(), where
+            for k in a:
+                same(a[k], b[k], f"{where}.{k}")
+        elif isinstance(a, list):
+            assert len(a) == len(b), where
+            for i, (x, y) in enumerate(zip(a, b, strict=True)):
+                same(x, y, f"{where}[{i}]")
+        elif isinstance(a, float):
+            assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12), f"{where}: {a} != {b}"
+        else:
+            assert a == b, where
+
+    same(tomllib.loads(published), tomllib.loads(made), "task")
 
 
 def test_a_chain_task_starts_where_its_file_says_on_the_mujoco_plant():
@@ -43,7 +67,8 @@ def test_a_chain_task_starts_where_its_file_says_on_the_mujoco_plant():
     task = load_task(REPO / "benchmarks/reconfig-chain/tasks/bench-bideform-gentle-003.toml")
     chord = task.initial[1] - task.initial[0]
     assert abs(task.grasp_poses()[0, 2] - math.atan2(chord[1], chord[0])) > 0.1  # they differ
-    plant = make_plant("mujoco", task)
+    # the chain the set was made on: hinges in the plane, the paper's ends, no table
+    plant = make_plant("mujoco", task, planar=True, on_table=False, end_treatment="paper")
     np.testing.assert_allclose(plant.poses(), task.grasp_poses(), atol=1e-9)
     assert np.abs(plant.measure() - task.initial).max() < 3e-3  # laid out, not yet at rest
     plant.move(task.grasp_poses(), 2.0)  # at rest it is the chain's equilibrium: the task's

@@ -32,7 +32,7 @@ def test_mujoco_chain_settles_where_chain_statics_says(name):
     from mjcable.plants.mujoco_cable import MujocoCablePlant
 
     task = load_task(TASKS / f"{name}.toml")
-    plant = MujocoCablePlant(task)
+    plant = MujocoCablePlant(task, planar=True, on_table=False, end_treatment="paper")
     g0, g1 = poses_from_shape(task.initial), poses_from_shape(task.desired)
     for k in range(1, 201):
         plant.move(g0 + (g1 - g0) * k / 200, 0.02)
@@ -131,9 +131,10 @@ def test_error_bounds_come_from_the_plants_own_statics():
     task = load_task(TASKS / "bideform-tc4.toml")
     # The planner's own model: nothing to bound.
     assert error_bounds(task, make_plant("mass-spring", task).statics()) == {}
-    assert error_bounds(task, make_plant("mujoco", task, segments=9).statics()) == {}
+    hinge = {"planar": True, "on_table": False, "end_treatment": "paper"}
+    assert error_bounds(task, make_plant("mujoco", task, segments=9, **hinge).statics()) == {}
     # A finer chain, and a scattered cable: the best any poses give on that plant.
-    chain = error_bounds(task, make_plant("mujoco", task).statics())["oracle_best"]
+    chain = error_bounds(task, make_plant("mujoco", task, **hinge).statics())["oracle_best"]
     assert 0.1 < chain["e_mean_mm"] < 0.7  # a gap, within taskgen's bound
     assert len(chain["shape"]) == task.cable.points  # observed at the task's N points
     mismatched = task.with_mismatch(PlantMismatch(stiffness_scatter=0.3, seed=0))
@@ -142,8 +143,8 @@ def test_error_bounds_come_from_the_plants_own_statics():
     # An unreachable task gets the planner-model bound as well.
     ui = load_task(TASKS / "uideform-tc2.toml")
     assert error_bounds(ui, None)["best_reachable"]["e_mean_mm"] > 5.0
-    # On a table the chain's statics depend on its friction history: no oracle.
-    assert make_plant("mujoco", task, on_table=True).statics() is None
+    # On a table (the default) the chain's statics depend on its friction history: no oracle.
+    assert make_plant("mujoco", task).statics() is None
 
 
 def test_oracle_over_seeds_varies_with_the_draw_and_vanishes_without_scatter():

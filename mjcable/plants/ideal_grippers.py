@@ -23,6 +23,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mjcable.cables.twist import TwistSprings
 from mjcable.core.geometry import wrap_angle
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
@@ -130,6 +131,8 @@ class IdealGripperPlant(Plant):
         self._failure: str | None = None
         self._max_plane = 0.0
         self._max_strain = 0.0
+        #: The chain's twist springs, where its joints are balls (applied before every step).
+        self._twist: TwistSprings | None = None
 
     def _bind_grippers(self) -> None:
         """Find the grippers' qpos and dof addresses in the compiled model."""
@@ -170,9 +173,12 @@ class IdealGripperPlant(Plant):
         qadr, vadr = self._qadr, self._vadr
         offset = self._offset
         step = mujoco.mj_step
+        twist = self._twist
         for k in range(steps):
             d.qpos[qadr] = start + delta * (k / steps) - offset
             d.qvel[vadr] = velocity
+            if twist is not None:
+                twist.apply(d)
             step(m, d)
         d.qpos[qadr] = end - offset  # exactly the commanded poses (the integrator is off by ~1e-12)
         self._steps += steps

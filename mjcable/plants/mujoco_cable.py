@@ -19,21 +19,36 @@ Choices made here
 - ``move(target, duration)`` runs ``max(1, round(duration / timestep))`` steps, so ``time``
   counts whole steps. Angles are interpolated the short way round (their difference wrapped to
   (-pi, pi]); afterwards :meth:`poses` returns ``target`` itself.
-- Plane. By default (``planar=True``) the chain's ball joints become hinges about the plane
-  normal, so the cable cannot leave its plane, as in the paper's planar model (plus a pitch
-  hinge in each end capsule when floating, see :func:`mjcable.cables.mjchain.make_planar`: the same
-  cable as the arms' plant, where it matters; here it stays at zero). With ball joints
-  (``planar=False``) a floating cable pushed together buckles out of the plane as readily as in
-  it (measured: up to 105 mm on bideform-tc2 under the planner, 0.13 m pushing the straight cable
-  of bmdeform-tc1 together by 0.1 m); only ``on_table=True`` (gravity and a table) then keeps
-  it flat. The capsules have gravity compensation (``gravcomp = 1``) and no contacts; the largest
-  out-of-plane node deviation is measured after every move. With ``on_table=True`` the cable
-  feels gravity and rests on the table (capsule-table contacts only, sliding friction
-  ``friction``, elliptic cones), for hysteresis studies.
-- Integration: ``implicitfast`` (joint damping implicit), 2 ms steps; dense Jacobians and PGS
-  for the floating cable, sparse Jacobians, Newton and elliptic cones on the table (the fastest
-  of each, measured); MuJoCo's auto-reset on bad accelerations is disabled so that a divergence
-  is reported, not hidden.
+- The default cable: ball joints on the table. Each joint bends about both bending axes with
+  EI / l_s and twists with GJ / l_s, GJ = EI / (1 + nu) for a round section (``poisson_ratio``
+  nu, default 0.3; MuJoCo's ball-joint spring is isotropic, so
+  :class:`~mjcable.cables.twist.TwistSprings` adds the difference about the cable's axis). The
+  cable feels gravity and lies on the table; the arms' or grippers' ends hold it at the table.
+  Sliding friction ``friction`` (default 0.3,
+  :data:`~mjcable.cables.chain_params.DEFAULT_FRICTION`).
+  Ends: the second-order ("corrected") treatment by default, the paper's as
+  ``end_treatment="paper"``.
+- Table physics (``on_table=True``), measured on 20 segments (``mjcable bench mujoco`` prints
+  each variant's real-time factor). Contacts: one sphere of the cable's radius at each inner
+  node, nodes 2 .. M - 2 (``table_contacts="nodes"``); the nodes on the two held end capsules
+  have none (a contact there, under a gripper that holds the end against the table, jolted an
+  arm with 16 N). Capsule-table contacts (``table_contacts="capsules"``) cost about a third of
+  the speed for no gain in shape. Contact softness ``solimp = (0.99, 0.99, 0.001)``: MuJoCo's
+  default (0.9, 0.95) lets a resting cable creep through its soft friction cone (0.06 mm/s
+  measured after a bent move; 0.01 mm/s with these). Elliptic cones and Newton (the fastest
+  that holds, measured); noslip halves the speed for no measured gain; 4 ms steps
+  (``timestep``; 2 ms floating).
+- The hinge idealisation (``planar=True``, with ``on_table=False``: the fast chain, 2-3x the
+  table's speed): the ball joints become hinges about the plane normal, so the cable cannot
+  leave its plane, as in the paper's planar model (plus a pitch hinge in each end capsule when
+  floating, see :func:`mjcable.cables.mjchain.make_planar`). The capsules then have gravity
+  compensation (``gravcomp = 1``) and no contacts. A floating ball-joint chain
+  (``planar=False, on_table=False``) has nothing that keeps it in its plane (measured: up to
+  105 mm out of it on bideform-tc2 under the planner). The largest out-of-plane node deviation
+  is measured after every move.
+- Integration: ``implicitfast`` (joint damping implicit); dense Jacobians (faster than sparse
+  for one chain); PGS for the floating cable; MuJoCo's auto-reset on bad accelerations is
+  disabled so that a divergence is reported, not hidden.
 - The cable starts at rest in ``task.initial`` (laid by
 :func:`mjcable.cables.chain_layout.layout_angles`)
   and is not relaxed first. Task shapes are equilibria of the paper's N-point model; the chain
@@ -65,10 +80,19 @@ import numpy as np
 
 from mjcable.cables import mjchain
 from mjcable.cables.chain_layout import imperfection
-from mjcable.cables.chain_params import BENDING_LAWS, END_TREATMENTS, ChainParams
+from mjcable.cables.chain_params import (
+    BENDING_LAWS,
+    CONTACT_SOLIMP,
+    DEFAULT_FRICTION,
+    END_TREATMENTS,
+    TABLE_CONTACTS,
+    ChainParams,
+    default_timestep,
+)
 from mjcable.cables.statics import held_chain_statics
+from mjcable.cables.twist import TwistSprings
 from mjcable.core.task import Task
-from mjcable.errors import PlantFailure
+from mjcable.errors import ConfigError, PlantFailure
 from mjcable.plants import SEGMENTS, Option
 from mjcable.plants.ideal_grippers import (
     DAMPING,
@@ -102,28 +126,45 @@ class MujocoCablePlant(IdealGripperPlant):
         "damping": DAMPING,
         "armature": Option(float, 0.0, optional=True),
         "planar": Option(bool),
+        "poisson_ratio": Option(float, -1.0, 0.5, low_open=True),
+        "table_contacts": Option(str, choices=tuple(TABLE_CONTACTS)),
     }
+
+    @classmethod
+    def time_step(cls, options: dict[str, Any]) -> float:
+        """The physics step: `timestep`, else 4 ms on the table and 2 ms floating."""
+        if "timestep" in options:
+            return float(options["timestep"])
+        return default_timestep(bool(options.get("on_table", True)))
 
     def __init__(
         self,
         task: Task,
         *,
         segments: int = 20,
-        timestep: float = 0.002,
+        timestep: float | None = None,
         bending_law: str = "continuum",
-        end_treatment: str = "paper",
-        on_table: bool = False,
-        friction: float = 0.3,
+        end_treatment: str = "corrected",
+        on_table: bool = True,
+        friction: float = DEFAULT_FRICTION,
         max_strain: float = 0.05,
         damping: float | None = None,
         armature: float | None = None,
-        planar: bool = True,
+        planar: bool = False,
+        poisson_ratio: float = 0.3,
+        table_contacts: str = "nodes",
     ):
         count("segments", segments)
         choice("bending_law", bending_law, BENDING_LAWS)
         choice("end_treatment", end_treatment, END_TREATMENTS)
         flag("on_table", on_table)
         flag("planar", planar)
+        choice("table_contacts", table_contacts, TABLE_CONTACTS)
+        poisson_ratio = number("poisson_ratio", poisson_ratio, -1.0)
+        if poisson_ratio > 0.5:
+            raise ConfigError(f"poisson_ratio: expected a number <= 0.5, got {poisson_ratio!r}")
+        if timestep is None:
+            timestep = default_timestep(on_table)
         super().__init__(task, timestep=timestep, max_strain=max_strain)
         self.friction = number("friction", friction, strict=False)
         if damping is not None:
@@ -144,6 +185,8 @@ class MujocoCablePlant(IdealGripperPlant):
             contype=1 if on_table else 0,
             conaffinity=0,
             friction=self.friction,
+            table_contacts=table_contacts,
+            poisson_ratio=poisson_ratio,
         )
         self.z = 0.5 * task.cable.diameter  # the cable's plane
         self._poses = task.grasp_poses()
@@ -176,6 +219,9 @@ class MujocoCablePlant(IdealGripperPlant):
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._bind_grippers()
+        if not self.planar:
+            p = self.params
+            self._twist = TwistSprings(m, self.handles.joints, p.joint_stiffness, p.twist_stiffness)
         self._ball_w = np.array([m.joint(j).qposadr[0] for j in self.handles.joints])
         dofs = 1 if self.planar else 3
         self._ball_dofs = np.concatenate(
@@ -189,11 +235,12 @@ class MujocoCablePlant(IdealGripperPlant):
         """The grippers at their initial poses, the chain at rest in the task's initial shape."""
         m, d = self.model, self.data
         self._set_grippers(self._drive, np.zeros((2, 3)))
+        rest = self.params.rest_angle_array
+        angles = imperfection(self.params, np.asarray(self.handles.initial_angles) - rest)
         if self.planar:
-            angles = np.asarray(self.handles.initial_angles) - self.params.rest_angle_array
-            d.qpos[self._ball_w] = imperfection(self.params, angles)
+            d.qpos[self._ball_w] = angles
         else:
-            mjchain.set_shape(m, d, self.handles)
+            mjchain.set_shape(m, d, self.handles, angles=angles + rest)
         mujoco.mj_forward(m, d)
 
     # -- scene ---------------------------------------------------------------------------------
@@ -205,12 +252,11 @@ class MujocoCablePlant(IdealGripperPlant):
         opt.timestep = self.timestep
         opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         opt.gravity = [0.0, 0.0, -9.81]
-        if self.on_table:  # measured fastest: ~0.3 ms per step with ~20 contacts (M = 20)
+        opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE  # faster than sparse for one chain
+        if self.on_table:  # Newton, elliptic cones: see the module docstring
             opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-            opt.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE
             opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
         else:  # ~0.05 ms per step (M = 20): one weld, no contacts
-            opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
             opt.solver = mujoco.mjtSolver.mjSOL_PGS
         disable_autoreset(opt)
         visual = getattr(spec.visual, "global_", None) or getattr(
@@ -230,6 +276,7 @@ class MujocoCablePlant(IdealGripperPlant):
             contype=0,
             conaffinity=1 if self.on_table else 0,
             friction=[self.friction, 0.005, 0.0001],
+            solimp=list(CONTACT_SOLIMP),
         )
         # Top-down camera over the workspace (image up = +y).
         spec.worldbody.add_camera(name="top", pos=[0.35, 0.0, 1.6], quat=[1.0, 0, 0, 0], fovy=45.0)

@@ -21,21 +21,19 @@ The IK runs on its own model (the arms and grippers without the cable), so the c
 3 (M - 1) ball-joint dofs never enter the QP, and starts from an analytic solution
 (:mod:`mjcable.plants.iiwa.seed`: planar arm, elbow raised on the target's side, so the two
 elbows point away from each other). Physics contacts (:mod:`mjcable.plants.iiwa.physics`):
-only the cable with the table, and only with ``on_table=True`` (then the cable feels gravity
-and friction); otherwise the cable floats, gravity compensated, in the plane (its axis at the
-table top + radius) without contacts. The arms' physics contacts are off: the IK keeps them
-apart.
+only the cable with the table. The arms' physics contacts are off: the IK keeps them apart.
 
-Planarity. By default (``planar=True``) the chain's M - 1 ball joints are turned into hinges
-about the plane normal (same stiffness, damping and armature): the cable stays in its plane, as
-in the paper, and the physics is ~1.5x cheaper. The two end capsules also get a pitch hinge
-(:func:`mjcable.cables.mjchain.make_planar`), so that the arms' sub-millimetre tracking errors out
-of the plane tilt the chain instead of opening the weld (without them: 1.02 mm out of the plane on
-bmdeform-tc1; with them 0.12 mm). With ``planar=False`` (mjchain's ball joints) a floating cable
-pushed together buckles out of the plane as readily as in it: the planar equilibrium is out-of-plane
-unstable (with ideal grippers, 5 of the 12 BIDeform/BMDeform tasks left the plane by 20-105 mm under
-the planner; see the README). ``on_table=True`` supports such a cable physically, at ~3-7x the cost
-per step (contacts). ``max_plane_deviation_m`` in :meth:`diagnostics` reports the excursion.
+The default cable is the one of :mod:`mjcable.plants.mujoco_cable`: ball joints (bending EI/l_s
+about both axes, twist GJ/l_s through :class:`~mjcable.cables.twist.TwistSprings`), lying on
+the table under gravity with sliding friction ``friction``, node contacts, second-order
+("corrected") ends; the arms hold the ends at the table. ``planar=True, on_table=False`` is
+the fast hinge idealisation: the M - 1 ball joints become hinges about the plane normal and
+the cable floats, gravity compensated, in its plane without contacts; the two end capsules then
+also get a pitch hinge (:func:`mjcable.cables.mjchain.make_planar`), so that the arms'
+sub-millimetre tracking errors out of the plane tilt the chain instead of opening the weld.
+A floating ball-joint chain has nothing that keeps it in its plane.
+``max_plane_deviation_m`` in :meth:`diagnostics` reports the excursion. Physics steps are 2 ms
+(:data:`ARM_TIMESTEP`, not the ideal grippers' 4 ms on the table).
 
 ``python -m mjcable.plants.mujoco_iiwa`` rewrites the viewer demo, ``models/demo.xml``
 (:mod:`mjcable.plants.iiwa.demo`).
@@ -54,8 +52,10 @@ import numpy as np
 from mjcable import menagerie
 from mjcable.cables import mjchain
 from mjcable.cables.chain_layout import imperfection
+from mjcable.cables.chain_params import DEFAULT_FRICTION
 from mjcable.cables.shape_model import ElasticaModel
 from mjcable.cables.statics import held_chain_statics
+from mjcable.cables.twist import TwistSprings
 from mjcable.core import workspace
 from mjcable.core.geometry import wrap_angle
 from mjcable.core.task import Task
@@ -80,14 +80,21 @@ _BAD_WARNINGS = tuple(
 )
 
 
+#: The physics step, on the table or not. 2 ms: the chain's end-2 weld is a soft constraint
+#: whose time constant MuJoCo keeps at >= 2 steps, and an arm's gripper jolts where the
+#: commanded velocity turns; at 5 ms (10 ms weld) the weld opened 4.5-9 mm at such turns and
+#: the cable lifted 1-6 mm off the table (route on bideform-tc2 and bmdeform-tc4), at 2 ms 0.5 mm.
+ARM_TIMESTEP = 0.002
+
+
 class MujocoIiwaPlant(Plant):
     """The task's cable as a MuJoCo chain of `segments` capsules held by two iiwa 14 arms.
 
     Options: `segments` (capsules), `ik_rate` (Hz, >= 100, a whole number of physics steps per
-    IK step), `timestep` (s), `on_table` (the cable lies on the table with gravity and
-    `friction` instead of floating in the plane), `planar` (default: the chain's ball joints
-    become hinges about the plane normal, so the cable cannot leave the plane, as in the
-    paper; False keeps mjchain's ball joints, see the module docstring), `bending_law` /
+    IK step), `timestep` (s), `on_table` (default: the cable lies on the table with gravity
+    and `friction`; False floats it in the plane), `planar` (True: the chain's ball joints
+    become hinges about the plane normal, the fast idealisation; see the module docstring),
+    `poisson_ratio` and `table_contacts` (see :mod:`mjcable.plants.mujoco_cable`), `bending_law` /
     `end_treatment` (see :mod:`mjcable.cables.mjchain`), `unreachable_mm` / `unreachable_deg` /
     `grace_s` (the unreachable-target test), `max_gap_mm` (largest opening of the end-2 weld
     before the run fails), `camera` (for :meth:`render`), `ik` (:class:`IKSettings`).
@@ -99,7 +106,7 @@ class MujocoIiwaPlant(Plant):
     @classmethod
     def time_step(cls, options: dict[str, Any]) -> float:
         """Every move lasts a whole number of physics steps (the rest carries over)."""
-        return float(options.get("timestep", 0.002))
+        return float(options.get("timestep", ARM_TIMESTEP))
 
     @classmethod
     def check_task(cls, task: Task) -> None:
@@ -118,12 +125,14 @@ class MujocoIiwaPlant(Plant):
         *,
         segments: int = 20,
         ik_rate: float = 100.0,
-        timestep: float = 0.002,
-        on_table: bool = False,
-        planar: bool = True,
-        friction: float = 0.3,
+        timestep: float | None = None,
+        on_table: bool = True,
+        planar: bool = False,
+        friction: float = DEFAULT_FRICTION,
         bending_law: str = "continuum",
-        end_treatment: str = "paper",
+        end_treatment: str = "corrected",
+        poisson_ratio: float = 0.3,
+        table_contacts: str = "nodes",
         unreachable_mm: float = 5.0,
         unreachable_deg: float = 3.0,
         grace_s: float = 0.25,
@@ -132,6 +141,8 @@ class MujocoIiwaPlant(Plant):
         ik: IKSettings | None = None,
         **unknown: Any,
     ):
+        if timestep is None:
+            timestep = ARM_TIMESTEP
         check_options(
             unknown,
             segments=segments,
@@ -164,7 +175,13 @@ class MujocoIiwaPlant(Plant):
         ik_model = spec.compile()
         self.ik = DualArmIK(ik_model, replace(ik or IKSettings(), rate=float(ik_rate)))
         self._build_physics(
-            spec, proxies, segments=segments, bending_law=bending_law, end_treatment=end_treatment
+            spec,
+            proxies,
+            segments=segments,
+            bending_law=bending_law,
+            end_treatment=end_treatment,
+            poisson_ratio=poisson_ratio,
+            table_contacts=table_contacts,
         )
         self._index(ik_model, proxies)
         q_arm = self._hold_initial_shape()
@@ -179,6 +196,8 @@ class MujocoIiwaPlant(Plant):
         segments: int,
         bending_law: str,
         end_treatment: str,
+        poisson_ratio: float,
+        table_contacts: str,
     ) -> None:
         """The physics model (``spec``, ``model``, ``data``) from the scene `spec` the IK model
         was compiled from: no arm contacts, the table at plane - cable radius, the chain."""
@@ -193,6 +212,8 @@ class MujocoIiwaPlant(Plant):
             end_treatment=end_treatment,
             on_table=self.on_table,
             friction=self.friction,
+            poisson_ratio=poisson_ratio,
+            table_contacts=table_contacts,
         )
         self.handles = physics.add_cable(spec, self.task, self.params)
         if self.planar:  # hinges about the plane normal, pitch hinges at the ends
@@ -202,6 +223,13 @@ class MujocoIiwaPlant(Plant):
         self.spec = spec
         self.model = m = spec.compile()
         self.data = mujoco.MjData(m)
+        self._twist = (
+            None
+            if self.planar
+            else TwistSprings(
+                m, self.handles.joints, self.params.joint_stiffness, self.params.twist_stiffness
+            )
+        )
         if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, self.camera) < 0:
             cams = ", ".join(m.camera(i).name for i in range(m.ncam))
             raise ConfigError(f"camera: expected one of {cams}, got {self.camera!r}")
@@ -240,13 +268,13 @@ class MujocoIiwaPlant(Plant):
         q_arm = self.ik.q[self.ik.qadr]
         d.qpos[self._qadr] = q_arm
         d.ctrl[self._act] = q_arm
+        rest = self.params.rest_angle_array
+        angles = imperfection(self.params, np.asarray(self.handles.initial_angles) - rest)
         if self.planar:
-            angles = np.asarray(self.handles.initial_angles) - self.params.rest_angle_array
-            angles = imperfection(self.params, angles)
             for name, angle in zip(self.handles.joints, angles, strict=True):
                 d.qpos[m.joint(name).qposadr[0]] = angle
         else:
-            mjchain.set_shape(m, d, self.handles)
+            mjchain.set_shape(m, d, self.handles, angles=angles + rest)
         mujoco.mj_forward(m, d)
         return q_arm
 
@@ -308,6 +336,7 @@ class MujocoIiwaPlant(Plant):
         a0 = int(self._act[0])
         act = slice(a0, a0 + 14) if np.all(self._act == np.arange(a0, a0 + 14)) else self._act
         wall0 = _time.perf_counter()
+        twist = self._twist
 
         def commanded_at(k: int) -> np.ndarray:  # after k of this move's steps
             s = 1.0 if steps == 0 else min(k / steps, 1.0)
@@ -319,6 +348,8 @@ class MujocoIiwaPlant(Plant):
                 self._ik_tick(commanded_at(k + n_sub))
             d.ctrl[act] = self._ramp[self._phase]
             self._phase += 1
+            if twist is not None:
+                twist.apply(d)
             mujoco.mj_step(m, d)
             if self._phase == n_sub:
                 self._phase = 0
@@ -412,10 +443,14 @@ class MujocoIiwaPlant(Plant):
         self._q_prev = self._q_next
         v = ik.step()
         self._q_next = ik.q[ik.qadr].copy()
-        self._v = v[self._ik_dadr]
-        # ctrl over the next IK interval: q_prev + s (q_next - q_prev) + (kv/kp) v, s in (0, 1]
-        self._ramp = self._q_prev + np.outer(self._fracs, self._q_next - self._q_prev)
-        self._ramp += self._ff * self._v
+        v_prev, self._v = self._v, v[self._ik_dadr]
+        # ctrl over the next IK interval, s in (0, 1]: q_prev + s (q_next - q_prev) plus the
+        # feed-forward (kv/kp) qdot with qdot ramped from the last interval's to this one's, so
+        # the servo torque has no step where the commanded velocity turns (a step of kv dqdot
+        # jolts the grippers, lifting a cable on the table off it and opening the end-2 weld)
+        s = self._fracs[:, None]
+        self._ramp = self._q_prev + s * (self._q_next - self._q_prev)
+        self._ramp += self._ff * (v_prev + s * (self._v - v_prev))
         res = ik.residuals()
         self._diag["ik_res"] = max(self._diag["ik_res"], float(res[:, 0].max()))
         self._check_reachable(res, poses)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mjcable.cables.chain_params import BENDING_LAWS, END_TREATMENTS
+from mjcable.cables.chain_params import BENDING_LAWS, END_TREATMENTS, TABLE_CONTACTS
 from mjcable.errors import ConfigError
 from mjcable.plants import SEGMENTS, Option
 
@@ -20,6 +20,8 @@ OPTIONS: dict[str, Option] = {
     "friction": Option(float, 0.0),
     "bending_law": Option(str, choices=tuple(BENDING_LAWS)),
     "end_treatment": Option(str, choices=tuple(END_TREATMENTS)),
+    "poisson_ratio": Option(float, -1.0, 0.5, low_open=True),
+    "table_contacts": Option(str, choices=tuple(TABLE_CONTACTS)),
     "unreachable_mm": Option(float, 0.0, low_open=True),
     "unreachable_deg": Option(float, 0.0, low_open=True),
     "grace_s": Option(float, 0.0),

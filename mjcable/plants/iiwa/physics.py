@@ -12,7 +12,7 @@ from __future__ import annotations
 import mujoco
 
 from mjcable.cables import mjchain
-from mjcable.cables.chain_params import ChainParams
+from mjcable.cables.chain_params import CONTACT_SOLIMP, ChainParams
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.plants.iiwa.scene import CABLE_RGBA, CHAIN_FRAME, TABLE_BIT, load_scene_spec
@@ -51,6 +51,7 @@ def set_contacts(
     table = spec.geom("table")
     table.pos = [table.pos[0], table.pos[1], plane_z - radius - table.size[2]]
     table.friction = [friction, 0.005, 0.0001]
+    table.solimp = list(CONTACT_SOLIMP)  # as the cable's (MuJoCo mixes the two)
     if on_table and friction > 0:
         spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
         spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -67,6 +68,8 @@ def chain_params(
     end_treatment: str,
     on_table: bool,
     friction: float,
+    poisson_ratio: float = 0.3,
+    table_contacts: str = "nodes",
 ) -> ChainParams:
     """The chain's parameters for `task`: gravity compensated and without contacts when it
     floats, touching the table (:data:`~mjcable.plants.iiwa.scene.TABLE_BIT`) when
@@ -81,6 +84,8 @@ def chain_params(
             contype=TABLE_BIT if on_table else 0,
             conaffinity=0,
             friction=friction,
+            poisson_ratio=poisson_ratio,
+            table_contacts=table_contacts,
         )
     except ValueError as exc:
         raise ConfigError(str(exc)) from None

@@ -99,8 +99,10 @@ def cross_model_records(tasks, settle_s: float = 4.0, variants=("paper",)) -> li
     """Case 8: both plants start at the task's desired shape, are held at its grasp poses
     (geometry.poses_from_shape(desired)) for ``settle_s`` and then for 1 s more (the change in
     that second is reported as ``unsettled_m``); the MuJoCo chain is measured at the task's N
-    points (mjchain.measure). ``variants``: end treatments to use on both (the plants' default
-    is "paper"). Reported, not judged."""
+    points (mjchain.measure). ``variants``: end treatments to use on both (the mass-spring's
+    default is "paper", the chain's "corrected"). The chain lies on a frictionless table: these
+    are equilibria, and friction would hold the cable short of its own (the friction study
+    measures by how much). Reported, not judged."""
     from mjcable.plants.mass_spring import MassSpringPlant
     from mjcable.plants.mujoco_cable import MujocoCablePlant
 
@@ -112,7 +114,7 @@ def cross_model_records(tasks, settle_s: float = 4.0, variants=("paper",)) -> li
         L = task.cable.length
         for end in variants:
             ms = MassSpringPlant(start, clamp=end)
-            mj = MujocoCablePlant(start, end_treatment=end)
+            mj = MujocoCablePlant(start, end_treatment=end, friction=0.0)
             shapes = {}
             unsettled = 0.0
             for key, plant in (("mass-spring", ms), ("mujoco", mj)):
