@@ -1,8 +1,9 @@
 """`mjcable bench`: speed figures, printed (never asserted in tests, which would flake).
 
 - mass-spring: mean wall time of one simulation step at N = 10, 20, 50, 100, 200, both solvers;
-- mujoco: real-time factors of the `mujoco` and `mujoco-iiwa` plants at 10, 20, 40 segments and
-  the IK solve time per call;
+- mujoco: the physics-only real-time factor of the `mujoco` and `mujoco-iiwa` plants at 20
+  segments, median of 3, variant by variant (the default, the hinge idealisation, and one
+  table-physics setting changed at a time), with each variant's shape change;
 - planner: the median wall time of one control step (``plan()``) of each planner, over a whole
   mass-spring run of BIDeform TC2 at N = 10 and at N = 20 (the task's shapes resampled);
 - reproduce: `mjcable reproduce --model mass-spring --out DIR` as the user runs it (a fresh

@@ -1,32 +1,96 @@
-"""How much faster than real time the MuJoCo plants run: `mujoco` (ideal grippers) and
-`mujoco-iiwa` (two KUKA iiwa 14 arms, mink IK at 100 Hz; planar chain by default, and with
-mjchain's ball joints), for a few chain resolutions.
+"""How much faster than real time the MuJoCo chain plants run, variant by variant: `mujoco`
+(ideal grippers) and `mujoco-iiwa` (two KUKA iiwa 14 arms, mink IK at 100 Hz), the default
+(ball joints on the table) beside the hinge idealisation and one change at a time of the
+table physics (contacts, cone, noslip, impratio, contact softness, timestep, twist springs).
 
 Each case builds the plant for the demo cable (a 0.70 m arc, :func:`demo_task`), then drives
 both grippers the way the runner does, in 0.05 s moves each followed by ``measure()``, along
 a slow motion: a smooth back-and-forth of a few centimetres and about 0.15 rad (peak speeds
 ~0.02 m/s, ~0.1 rad/s, within the paper's eta). The real-time factor is simulated seconds per
-second, by the wall clock and by the process's CPU clock (the CPU figure is what one core
-gives when the machine is shared). Plant construction is not timed.
+wall-clock second, the median of `repeats` runs, each on a freshly built plant (construction is
+not timed), after one untimed warm-up run per plant (the first run in a process pays for
+imports and caches). Besides speed, each row gives what the change costs in accuracy: the
+largest distance of its cable, at the end of the motion, from the default's, and its largest
+distance from the task plane. ``x hinge`` is the speed relative to the same plant's hinge
+idealisation measured in the same run (a ratio that travels between machines).
+
+Some variants change the compiled model after the plant is built (``tweak``): settings a user
+does not reach through plant options, measured here to justify the defaults.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
+import mujoco
 import numpy as np
 
-from mjcable.errors import MjcableError
+from mjcable.errors import MenagerieNotFound, MjcableError
+from mjcable.plants import plant_class
 
 MODELS = ("mujoco", "mujoco-iiwa")
 
-#: The benchmarked cases: (label, plant name, plant options besides segments).
-CASES = (
-    ("mujoco", "mujoco", {}),
-    ("mujoco-iiwa", "mujoco-iiwa", {}),
-    ("mujoco-iiwa ball", "mujoco-iiwa", {"planar": False}),
+
+def _pyramidal(plant: Any) -> None:
+    plant.model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+
+
+def _noslip(plant: Any) -> None:
+    plant.model.opt.noslip_iterations = 10
+
+
+def _impratio(plant: Any) -> None:
+    plant.model.opt.impratio = 10.0
+
+
+def _mujoco_solimp(plant: Any) -> None:
+    m = plant.model
+    touching = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
+    m.geom_solimp[touching, :2] = [0.9, 0.95]
+
+
+def _sparse(plant: Any) -> None:
+    plant.model.opt.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE
+
+
+def _no_twist(plant: Any) -> None:
+    plant._twist = None
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One benchmarked case: `plant` built with `options`, then `tweak` applied to it."""
+
+    label: str
+    plant: str
+    options: dict[str, Any] = field(default_factory=dict)
+    tweak: Callable[[Any], None] | None = None
+
+
+HINGE = "hinge, floating"
+
+#: The default first for each plant: the others are compared with it.
+VARIANTS = (
+    Variant("default (ball, table)", "mujoco"),
+    Variant(HINGE, "mujoco", {"planar": True, "on_table": False}),
+    Variant("capsule contacts", "mujoco", {"table_contacts": "capsules"}),
+    Variant("pyramidal cones", "mujoco", tweak=_pyramidal),
+    Variant("noslip 10", "mujoco", tweak=_noslip),
+    Variant("impratio 10", "mujoco", tweak=_impratio),
+    Variant("MuJoCo solimp", "mujoco", tweak=_mujoco_solimp),
+    Variant("sparse Jacobian", "mujoco", tweak=_sparse),
+    Variant("no twist springs", "mujoco", tweak=_no_twist),
+    Variant("timestep 5 ms", "mujoco", {"timestep": 0.005}),
+    Variant("timestep 2 ms", "mujoco", {"timestep": 0.002}),
+    Variant("default (ball, table)", "mujoco-iiwa"),
+    Variant(HINGE, "mujoco-iiwa", {"planar": True, "on_table": False}),
+    Variant("capsule contacts", "mujoco-iiwa", {"table_contacts": "capsules"}),
+    Variant("timestep 5 ms", "mujoco-iiwa", {"timestep": 0.005}),
 )
 
 #: Amplitude of the back-and-forth per end: dx, dy (m), dphi (rad).
@@ -39,82 +103,123 @@ def _task():
     return demo_task()
 
 
-def drive(plant: Any, seconds: float, period: float = 6.0, step: float = 0.05) -> None:
-    """The benchmark motion: `seconds` of 0.05 s moves, with a measurement after each."""
+def drive(plant: Any, seconds: float, period: float = 6.0, step: float = 0.05) -> np.ndarray:
+    """The benchmark motion: `seconds` of 0.05 s moves, with a measurement after each; returns
+    the last measured shape."""
     start = np.asarray(plant.poses(), dtype=float).copy()
     if hasattr(plant, "commanded"):
         start = plant.commanded()
     n = max(1, round(seconds / step))
+    shape = plant.measure()
     for k in range(1, n + 1):
         s = math.sin(math.pi * k * step / period) ** 2  # 0 -> 1 -> 0 smoothly
         plant.move(start + s * AMPLITUDE, step)
-        plant.measure()
+        shape = plant.measure()
+    return np.asarray(shape, dtype=float)
+
+
+def _build(variant: Variant, task: Any, segments: int) -> Any:
+    from mjcable.plants import make_plant
+
+    plant = make_plant(variant.plant, task, segments=segments, **variant.options)
+    if variant.tweak is not None:
+        variant.tweak(plant)
+    return plant
+
+
+def _run_once(variant: Variant, task: Any, segments: int, seconds: float):
+    """(real-time factor, final shape, largest plane deviation in m) of one timed run."""
+    plant = _build(variant, task, segments)
+    t0 = plant.time
+    wall0 = time.perf_counter()
+    shape = drive(plant, seconds)
+    wall = time.perf_counter() - wall0
+    rtf = (plant.time - t0) / wall if wall > 0 else math.inf
+    plane = plant.diagnostics().get("max_plane_deviation_m")
+    if hasattr(plant, "close"):
+        plant.close()
+    return rtf, shape, plane
 
 
 def realtime_factors(
-    segments: tuple[int, ...] = (10, 20, 40),
+    segments: int = 20,
     *,
     models: tuple[str, ...] = MODELS,
     seconds: float = 6.0,
-    ik_rate: float = 100.0,
+    repeats: int = 3,
+    variants: tuple[Variant, ...] = VARIANTS,
 ) -> list[dict[str, Any]]:
-    """One row per case and segment count: simulated seconds per wall and per CPU second, the
-    mean IK time per step (mujoco-iiwa), or the reason a case could not run (no Menagerie).
-    Cases: the `mujoco` plant, `mujoco-iiwa` (planar chain, its default) and `mujoco-iiwa
-    ball` (mjchain's ball joints, ``planar=False``), restricted to `models`."""
-    from mjcable.plants import make_plant
-
+    """One row per variant of the plants in `models`: median real-time factor of `repeats`
+    runs, the runs' spread, the final shape's distance from its plant's default (mm), the
+    plane deviation (mm), or the reason it could not run (no Menagerie)."""
     task = _task()
     rows: list[dict[str, Any]] = []
-    for label, model, extra in CASES:
-        if model not in models:
+    reference: dict[str, np.ndarray] = {}
+    warmed: set[str] = set()
+    missing: dict[str, str] = {}  # plant -> why it cannot be built (asked once)
+    for variant in variants:
+        if variant.plant not in models:
             continue
-        for m in segments:
-            row: dict[str, Any] = {"model": label, "segments": m}
-            options: dict[str, Any] = {"segments": m, **extra}
-            if model == "mujoco-iiwa":
-                options["ik_rate"] = ik_rate
-            try:
-                plant = make_plant(model, task, **options)
-            except MjcableError as exc:
-                row["skipped"] = str(exc)
-                rows.append(row)
-                continue
-            t0 = plant.time
-            wall0, cpu0 = time.perf_counter(), time.process_time()
-            drive(plant, seconds)
-            wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
-            sim = plant.time - t0
-            row.update(
-                sim_s=sim,
-                wall_s=wall,
-                cpu_s=cpu,
-                rtf_wall=sim / wall if wall > 0 else math.inf,
-                rtf_cpu=sim / cpu if cpu > 0 else math.inf,
-            )
-            diag = plant.diagnostics()
-            if "ik_solve_ms_mean" in diag:
-                row["ik_ms_mean"] = diag["ik_solve_ms_mean"]
-                row["ik_rate_hz"] = diag.get("ik_rate_hz")
-            if hasattr(plant, "close"):
-                plant.close()
+        row: dict[str, Any] = {"plant": variant.plant, "variant": variant.label}
+        if variant.plant in missing:
+            rows.append({**row, "skipped": missing[variant.plant]})
+            continue
+        try:
+            if variant.plant not in warmed:
+                plant_class(variant.plant).check_resources()
+                _run_once(variant, task, segments, min(seconds, 1.0))
+                warmed.add(variant.plant)
+            runs = [_run_once(variant, task, segments, seconds) for _ in range(repeats)]
+        except MenagerieNotFound as exc:
+            missing[variant.plant] = row["skipped"] = str(exc)
             rows.append(row)
+            continue
+        except MjcableError as exc:
+            row["skipped"] = str(exc)
+            rows.append(row)
+            continue
+        rtfs = [r[0] for r in runs]
+        shape, plane = runs[-1][1], runs[-1][2]
+        reference.setdefault(variant.plant, shape)
+        row.update(
+            rtf=statistics.median(rtfs),
+            rtf_min=min(rtfs),
+            rtf_max=max(rtfs),
+            vs_default_mm=1e3
+            * float(np.linalg.norm(shape - reference[variant.plant], axis=1).max()),
+            plane_mm=None if plane is None else 1e3 * plane,
+        )
+        rows.append(row)
+    for row in rows:  # speed relative to the same plant's hinge idealisation, same run
+        hinge = next(
+            (
+                r
+                for r in rows
+                if r["plant"] == row["plant"] and r["variant"] == HINGE and "rtf" in r
+            ),
+            None,
+        )
+        if hinge is not None and "rtf" in row:
+            row["vs_hinge"] = row["rtf"] / hinge["rtf"]
     return rows
 
 
-def format_table(rows: list[dict[str, Any]]) -> str:
+def format_table(rows: list[dict[str, Any]], segments: int, repeats: int) -> str:
     lines = [
-        f"{'model':<17} {'segments':>8} {'sim s':>6} {'wall s':>7} {'RTF wall':>9} "
-        f"{'RTF cpu':>8} {'IK ms/step':>10}"
+        f"physics-only real-time factor, {segments} segments, median of {repeats} runs",
+        f"{'plant':<12} {'variant':<22} {'RTF':>6} {'(min-max)':>12} {'x hinge':>8} "
+        f"{'vs default mm':>14} {'plane mm':>9}",
     ]
     for r in rows:
         if "skipped" in r:
-            lines.append(f"{r['model']:<17} {r['segments']:>8}  skipped: {r['skipped']}")
+            lines.append(f"{r['plant']:<12} {r['variant']:<22} skipped: {r['skipped']}")
             continue
-        ik = f"{r['ik_ms_mean']:.3f}" if "ik_ms_mean" in r else "-"
+        spread = f"({r['rtf_min']:.1f}-{r['rtf_max']:.1f})"
+        plane = "-" if r["plane_mm"] is None else f"{r['plane_mm']:.2f}"
+        ratio = f"{r['vs_hinge']:.2f}" if "vs_hinge" in r else "-"
         lines.append(
-            f"{r['model']:<17} {r['segments']:>8} {r['sim_s']:>6.1f} {r['wall_s']:>7.2f} "
-            f"{r['rtf_wall']:>9.1f} {r['rtf_cpu']:>8.1f} {ik:>10}"
+            f"{r['plant']:<12} {r['variant']:<22} {r['rtf']:>6.1f} {spread:>12} {ratio:>8} "
+            f"{r['vs_default_mm']:>14.2f} {plane:>9}"
         )
     return "\n".join(lines)
 
@@ -123,12 +228,15 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--segments", type=int, nargs="+", default=[10, 20, 40])
-    parser.add_argument("--seconds", type=float, default=6.0, help="simulated seconds per case")
+    parser.add_argument("--segments", type=int, default=20)
+    parser.add_argument("--seconds", type=float, default=6.0, help="simulated seconds per run")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs per variant")
     parser.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS)
     args = parser.parse_args(argv)
-    rows = realtime_factors(tuple(args.segments), models=tuple(args.models), seconds=args.seconds)
-    print(format_table(rows))
+    rows = realtime_factors(
+        args.segments, models=tuple(args.models), seconds=args.seconds, repeats=args.repeats
+    )
+    print(format_table(rows, args.segments, args.repeats))
     return 0
 
 
