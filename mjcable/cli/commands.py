@@ -304,6 +304,31 @@ def cmd_benchmark(args) -> int:
     return EXIT_RUN_FAILED if crashed else EXIT_OK
 
 
+def cmd_friction_study(args) -> int:
+    from mjcable.experiments.friction_study import run_study, sample_tasks
+    from mjcable.experiments.outputs import prepare_output_dir
+    from mjcable.plants import plant_class
+
+    _check_plugins(args.models, args.planners)
+    for model in args.models:
+        if "friction" not in getattr(plant_class(model), "OPTIONS", {}):
+            raise ConfigError(f"--models: the {model} plant has no friction option")
+        check_plant_resources(model)
+    paths = sample_tasks(args.tasks or args.default_task_folders, args.sample)
+    for path in paths:  # every file valid before anything runs
+        _load_task(path)
+    out = prepare_output_dir(args.out)
+    result = run_study(
+        paths, args.models, args.planners, args.frictions, out, jobs=args.jobs, quiet=args.quiet
+    )
+    ok = sum(bool(r["success"]) for r in result["runs"])
+    print(
+        f"{len(result['runs'])} runs, {ok} succeeded, {len(result['hysteresis'])} two-sided "
+        f"approaches; wrote {out}/report.md, results.json, friction_study.png"
+    )
+    return EXIT_OK
+
+
 def cmd_validate(args) -> int:
     from mjcable.validation import run_validation
 
@@ -372,6 +397,7 @@ COMMANDS = {
     "reproduce": cmd_reproduce,
     "compare": cmd_compare,
     "benchmark": cmd_benchmark,
+    "friction-study": cmd_friction_study,
     "validate": cmd_validate,
     "bench": cmd_bench,
     "make-tasks": cmd_make_tasks,

@@ -38,6 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub, plants, planners)
     _add_batches(sub, plants, planners)
     _add_benchmark(sub, plants, planners)
+    _add_friction_study(sub, plants, planners)
     _add_checks(sub, plants, planners)
     _add_task_files(sub, plants, planners)
     _add_scene(sub, plants, planners)
@@ -163,6 +164,48 @@ def _add_benchmark(sub, plants: list[str], planners: list[str]) -> None:
         help="scatter draws for --mismatch-scatter (comma-separated, default 0)",
     )
     add_run_options(p, mismatch=False, perception=False)
+
+
+def _add_friction_study(sub, plants: list[str], planners: list[str]) -> None:
+    """`friction-study`: final error and hysteresis against the table's friction."""
+    from mjcable.resources import benchmarks_dir, tasks_dir
+
+    p = sub.add_parser(
+        "friction-study", help="final error and hysteresis against the table's friction"
+    )
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--tasks",
+        type=Path,
+        action="append",
+        help="folder of task files (repeatable; default: the shipped tasks and the published "
+        "reconfig-chain set)",
+    )
+    p.add_argument(
+        "--sample", type=count, help="at most this many tasks per folder, evenly spaced"
+    )
+    p.add_argument(
+        "--models", type=names(plants, "models", "mjcable.plants"), default=["mujoco"]
+    )
+    p.add_argument(
+        "--planners", type=names(planners, "planners", "mjcable.planners"), default=planners
+    )
+    p.add_argument(
+        "--frictions",
+        type=number_list(0.0, "frictions"),
+        default=[0.0, 0.1, 0.3, 0.6],
+        help="comma-separated friction coefficients (default 0,0.1,0.3,0.6)",
+    )
+    p.add_argument(
+        "--jobs",
+        type=count,
+        default=min(2, os.cpu_count() or 1),
+        help="parallel runs (default: up to 2)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(
+        default_task_folders=[tasks_dir(), benchmarks_dir() / "reconfig-chain" / "tasks"]
+    )
 
 
 def _add_checks(sub, plants: list[str], planners: list[str]) -> None:
