@@ -222,7 +222,7 @@ def test_step_solves_the_dirichlet_system(clamp):
     m.set_state(c, v, poses)
     m.step(new_poses)
     assert rel_err(m.velocities, v_new) < 1e-10
-    assert rel_err(m.points, c_new) < 1e-12
+    assert rel_err(m.points, c_new) < 1e-11  # h times the velocities' rounding error
     assert np.array_equal(m.points[drv], targets)
     assert math.isclose(m.time, m.h) and m.steps == 1
 
