@@ -13,6 +13,8 @@ Two measurements for each friction coefficient (default 0, 0.1, 0.3, 0.6) on the
   hysteresis: zero for an elastic cable with one equilibrium at P, and the friction's hold on
   the shape otherwise. The overshoot is halved (up to three times) where it would pull the
   grippers further apart than 0.95 L.
+- **Creep.** Side A's settled cable held still for 30 s more: the largest point displacement
+  over that time divided by it (mm/s). A cable resting on a table should stay put.
 
 Files in ``--out``: ``results.json`` (every run's row and every hysteresis row),
 ``report.md`` (the two tables), ``friction_study.png`` (success rate and hysteresis against
@@ -41,6 +43,8 @@ OVERSHOOT = 0.25
 SPEED = (0.05, 0.25)
 #: Hold at the target before the shape is taken (s).
 SETTLE_S = 5.0
+#: Creep: side A's settled cable is held still this much longer (s).
+CREEP_S = 30.0
 #: Step of the hysteresis moves (s), as the runner's control period.
 STEP_S = 0.05
 
@@ -75,9 +79,13 @@ def _drive(plant: Any, target: np.ndarray) -> None:
         plant.move(start + delta * k / steps, STEP_S)
 
 
-def _hold(plant: Any) -> np.ndarray:
+def _largest(delta: np.ndarray) -> float:
+    return float(np.linalg.norm(delta, axis=1).max())
+
+
+def _hold(plant: Any, seconds: float = SETTLE_S) -> np.ndarray:
     target = np.asarray(plant.poses(), dtype=float).copy()
-    for _ in range(round(SETTLE_S / STEP_S)):
+    for _ in range(round(seconds / STEP_S)):
         plant.move(target, STEP_S)
     return np.asarray(plant.measure(), dtype=float).copy()
 
@@ -116,12 +124,15 @@ def hysteresis(task_path: str, model: str, friction: float) -> dict[str, Any]:
                 _drive(plant, beyond)
             _drive(plant, target)
             shapes.append(_hold(plant))
+            if side == "A":  # creep: the settled cable held still for CREEP_S more
+                held = _hold(plant, CREEP_S)
+                row["creep_mm_per_s"] = 1e3 * _largest(held - shapes[0]) / CREEP_S
             if hasattr(plant, "close"):
                 plant.close()
-        row["gap_mm"] = 1e3 * float(np.linalg.norm(shapes[0] - shapes[1], axis=1).max())
+        row["gap_mm"] = 1e3 * _largest(shapes[0] - shapes[1])
         row["reason"] = None
     except MjcableError as exc:
-        row["gap_mm"] = None
+        row["gap_mm"] = row["creep_mm_per_s"] = None
         row["reason"] = str(exc).splitlines()[0]
     row["wall_time_s"] = time.perf_counter() - start
     return row
@@ -204,17 +215,26 @@ def error_table(runs: list[dict[str, Any]], frictions: list[float]) -> str:
 
 
 def hysteresis_table(loops: list[dict[str, Any]], frictions: list[float]) -> str:
-    """Rows per model, a column per friction: median and largest gap (mm), failures."""
+    """Rows per model, a column per friction: median and largest gap (mm), failures; then the
+    same for the creep (mm/s)."""
+    return (
+        _loop_table(loops, frictions, "gap_mm", 2)
+        + "\n\n"
+        + _loop_table(loops, frictions, "creep_mm_per_s", 4)
+    )
+
+
+def _loop_table(loops, frictions, key: str, digits: int, label: str) -> str:
     models = sorted({r["model"] for r in loops})
-    head = "| model | " + " | ".join(f"friction {mu:g}" for mu in frictions) + " |"
+    head = f"| model: {label} | " + " | ".join(f"friction {mu:g}" for mu in frictions) + " |"
     lines = [head, "|---|" + "---|" * len(frictions)]
     for model in models:
         cells = []
         for mu in frictions:
             rs = [r for r in loops if r["model"] == model and r["friction"] == mu]
-            gaps = [r["gap_mm"] for r in rs if r["gap_mm"] is not None]
+            gaps = [r[key] for r in rs if r.get(key) is not None]
             failed = len(rs) - len(gaps)
-            cell = f"{_median(gaps):.2f} / {max(gaps):.2f}" if gaps else "-"
+            cell = f"{_median(gaps):.{digits}f} / {max(gaps):.{digits}f}" if gaps else "-"
             if failed:
                 cell += f" ({failed} failed)"
             cells.append(cell)
@@ -292,7 +312,8 @@ def report_markdown(runs, loops, models, planners, frictions, wall, n_tasks, fig
             "## Hysteresis",
             "",
             "Median / largest distance (mm) between the shapes settled at the same gripper poses "
-            f"reached from two sides (overshoot {OVERSHOOT:g} of the path, {SETTLE_S:g} s hold).",
+            f"reached from two sides (overshoot {OVERSHOOT:g} of the path, {SETTLE_S:g} s hold); "
+            f"then the creep, median / largest (mm/s) over {CREEP_S:g} s more of holding still.",
             "",
             hysteresis_table(loops, frictions),
             "",

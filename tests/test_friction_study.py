@@ -1,0 +1,56 @@
+"""`mjcable friction-study`: its task sample, its two-sided approach and its refusals."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+from conftest import TASKS
+
+from mjcable.experiments import friction_study as fs
+
+
+def test_the_sample_is_evenly_spaced_and_deterministic():
+    all_tasks = sorted(TASKS.glob("*.toml"))
+    picked = fs.sample_tasks([TASKS], 4)
+    assert picked == fs.sample_tasks([TASKS], 4)
+    assert [p.name for p in picked] == [
+        all_tasks[i].name for i in np.linspace(0, len(all_tasks) - 1, 4).round().astype(int)
+    ]
+    assert fs.sample_tasks([TASKS], None) == all_tasks
+
+
+def test_the_overshoot_shrinks_rather_than_pull_the_cable_taut():
+    start = np.array([[0.0, 0.0, 0.0], [0.4, 0.0, 0.0]])
+    target = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0]])
+    beyond = fs.overshoot_poses(start, target, length=0.7)
+    # 25 % past would put the grippers 0.65 m apart, more than 0.95 x 0.7 m
+    assert np.linalg.norm(beyond[1, :2] - beyond[0, :2]) <= 0.95 * 0.7
+    assert beyond[1, 0] > target[1, 0]  # still beyond the target, on the far side
+    np.testing.assert_allclose(
+        fs.overshoot_poses(target, start, length=0.7), start + 0.25 * (start - target)
+    )
+
+
+def test_a_frictionless_cable_settles_the_same_from_both_sides_and_stays_put():
+    """At friction 0 the cable's equilibrium at the poses does not depend on the way there."""
+    row = fs.hysteresis(str(TASKS / "bideform-tc3.toml"), "mujoco", 0.0)
+    assert row["reason"] is None and row["overshoot_m"] > 0.001
+    assert row["gap_mm"] < 0.01
+    assert row["creep_mm_per_s"] < 1e-3
+
+
+def test_a_plant_without_friction_is_refused_with_one_line(tmp_path):
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "mjcable", "friction-study", "--out", str(out)]
+        + ["--models", "mass-spring"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        "mjcable friction-study: --models: the mass-spring plant has no friction option"
+    ]
+    assert not out.exists()
