@@ -72,14 +72,17 @@ DEFAULT_FRICTION = 0.3
 #: solimp of the cable-table contacts, on both geoms (MuJoCo mixes the two geoms' values).
 #: MuJoCo's friction is soft: a resting cable whose elastic forces lean on friction slides at
 #: a speed proportional to the regularisation (1 - d) / d times the time constant. d = 0.99
-#: (MuJoCo's default 0.9-0.95) cut that creep 7x (bideform-tc3, 0.16 -> 0.022 mm/s); d = 0.995
-#: or impratio 10-30 made the Newton solver slow (half the speed) and the cable slide more.
+#: (MuJoCo's default 0.9-0.95) cut that creep 7x (bideform-tc3, 5 ms steps: 0.16 -> 0.022
+#: mm/s); d = 0.995 or impratio 10-30 made the Newton solver slow (half the speed) and the
+#: cable slide more.
 CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
-#: Physics steps: on the table 4 ms (contacts cost most of a step; the joints' springs, capped
-#: at ~100 rad/s by the armature, are stable there; the end-2 weld's time constant is two steps,
-#: and at 5 ms the table's friction, dragged by a gripper at the planners' speed bounds, opened it
-#: to 0.12 % of l_s on bmdeform-tc1, at 4 ms 0.05 %), floating 2 ms.
-TABLE_TIMESTEP = 0.004
+#: Physics steps: on the table 1/300 s, three per 10 ms control period (contacts cost most of a
+#: step; the joints' springs, capped at ~100 rad/s by the armature, are stable there). The
+#: end-2 weld's time constant is two steps: at 5 ms the table's friction, dragged by a gripper
+#: at the planners' speed bounds, opened it to 0.12 % of l_s on bmdeform-tc1 (beyond the 0.1 %
+#: the planners' inextensible model allows), at 1/300 s 0.06 %, at 2.5 ms 0.02 % for 30 % less
+#: speed. Floating 2 ms.
+TABLE_TIMESTEP = 1.0 / 300.0
 FLOATING_TIMESTEP = 0.002
 
 

@@ -36,7 +36,7 @@ Choices made here
   the speed for no gain in shape. Contact softness ``solimp = (0.99, 0.99, 0.001)``: MuJoCo's
   default (0.9, 0.95) lets a resting cable creep through its soft friction cone (0.06 mm/s
   measured after a bent move; 0.01 mm/s with these). Elliptic cones and Newton (the fastest
-  that holds, measured); noslip halves the speed for no measured gain; 4 ms steps
+  that holds, measured); noslip halves the speed for no measured gain; 1/300 s steps
   (``timestep``; 2 ms floating).
 - The hinge idealisation (``planar=True``, with ``on_table=False``: the fast chain, 2-3x the
   table's speed): the ball joints become hinges about the plane normal, so the cable cannot
@@ -132,7 +132,7 @@ class MujocoCablePlant(IdealGripperPlant):
 
     @classmethod
     def time_step(cls, options: dict[str, Any]) -> float:
-        """The physics step: `timestep`, else 4 ms on the table and 2 ms floating."""
+        """The physics step: `timestep`, else 1/300 s on the table and 2 ms floating."""
         if "timestep" in options:
             return float(options["timestep"])
         return default_timestep(bool(options.get("on_table", True)))

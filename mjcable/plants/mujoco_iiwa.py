@@ -33,7 +33,7 @@ also get a pitch hinge (:func:`mjcable.cables.mjchain.make_planar`), so that the
 sub-millimetre tracking errors out of the plane tilt the chain instead of opening the weld.
 A floating ball-joint chain has nothing that keeps it in its plane.
 ``max_plane_deviation_m`` in :meth:`diagnostics` reports the excursion. Physics steps are 2 ms
-(:data:`ARM_TIMESTEP`, not the ideal grippers' 4 ms on the table).
+(:data:`ARM_TIMESTEP`, not the ideal grippers' 1/300 s on the table).
 
 ``python -m mjcable.plants.mujoco_iiwa`` rewrites the viewer demo, ``models/demo.xml``
 (:mod:`mjcable.plants.iiwa.demo`).
