@@ -181,12 +181,8 @@ def _add_friction_study(sub, plants: list[str], planners: list[str]) -> None:
         help="folder of task files (repeatable; default: the shipped tasks and the published "
         "reconfig-chain set)",
     )
-    p.add_argument(
-        "--sample", type=count, help="at most this many tasks per folder, evenly spaced"
-    )
-    p.add_argument(
-        "--models", type=names(plants, "models", "mjcable.plants"), default=["mujoco"]
-    )
+    p.add_argument("--sample", type=count, help="at most this many tasks per folder, evenly spaced")
+    p.add_argument("--models", type=names(plants, "models", "mjcable.plants"), default=["mujoco"])
     p.add_argument(
         "--planners", type=names(planners, "planners", "mjcable.planners"), default=planners
     )

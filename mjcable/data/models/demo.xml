@@ -1,8 +1,8 @@
 <!--
-  The viewer demo for models/scene.xml (which includes this file): a default cable of
-  20 capsules, hinges about the plane normal and a pitch hinge in each end capsule
-  (mjcable.cables.mjchain's chain for the tasks'
-  0.70 m, 4 mm cable, planar as the plant's default, written out), held by two floating
+  The viewer demo for models/scene.xml (which includes this file): the default cable,
+  20 capsules joined by ball joints, lying on the table (a contact sphere at each inner
+  node), second-order (half-length) end capsules (mjcable.cables.mjchain's chain for the
+  tasks' 0.70 m, 4 mm cable, written out), held by two floating
   copies of models/gripper.xml welded to the arms' flanges, and the keyframe "hold":
   the arms' IK for the cable's end poses. (The
   gripper model asset is declared in scene.xml: MuJoCo resolves a file named in an
@@ -11,92 +11,116 @@
   plant does not use this file: it attaches the gripper rigidly and builds its own cable.
 -->
 <mujoco model="mjcable_demo">
+  <default>
+    <default class="cable">
+      <joint type="ball" armature="1.30193168e-05"/>
+      <geom type="capsule" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
+      <default class="cable_node">
+        <geom type="sphere" size="0.002" mass="0" group="3" contype="2" conaffinity="0" friction="0.3 0.005 0.0001" solimp="0.99 0.99 0.001 0.5 2"/>
+      </default>
+    </default>
+  </default>
   <worldbody>
     <body name="demo_grip1" pos="0.04 -2.14003722e-17 0.86" quat="0 0.93077648 0.365588763 0" gravcomp="1">
       <freejoint name="demo_grip1"/>
       <attach model="gripper" body="gripper" prefix="demo_grip1/"/>
-      <body name="cable_b0" pos="0 0 0.1" quat="0 1 0 0" gravcomp="1">
-        <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-        <joint name="cable_b0_pitch" type="hinge" axis="0 1 0" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-        <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-        <body name="cable_b1" pos="0.035 0 0" gravcomp="1">
-          <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-          <joint name="cable_j1" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-          <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-          <body name="cable_b2" pos="0.035 0 0" gravcomp="1">
-            <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-            <joint name="cable_j2" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-            <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-            <body name="cable_b3" pos="0.035 0 0" gravcomp="1">
-              <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-              <joint name="cable_j3" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-              <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-              <body name="cable_b4" pos="0.035 0 0" gravcomp="1">
-                <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                <joint name="cable_j4" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                <body name="cable_b5" pos="0.035 0 0" gravcomp="1">
-                  <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                  <joint name="cable_j5" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                  <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                  <body name="cable_b6" pos="0.035 0 0" gravcomp="1">
-                    <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                    <joint name="cable_j6" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                    <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                    <body name="cable_b7" pos="0.035 0 0" gravcomp="1">
-                      <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                      <joint name="cable_j7" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                      <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                      <body name="cable_b8" pos="0.035 0 0" gravcomp="1">
-                        <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                        <joint name="cable_j8" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                        <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                        <body name="cable_b9" pos="0.035 0 0" gravcomp="1">
-                          <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                          <joint name="cable_j9" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                          <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                          <body name="cable_b10" pos="0.035 0 0" gravcomp="1">
-                            <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                            <joint name="cable_j10" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                            <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                            <body name="cable_b11" pos="0.035 0 0" gravcomp="1">
-                              <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                              <joint name="cable_j11" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                              <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                              <body name="cable_b12" pos="0.035 0 0" gravcomp="1">
-                                <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                                <joint name="cable_j12" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                                <body name="cable_b13" pos="0.035 0 0" gravcomp="1">
-                                  <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                                  <joint name="cable_j13" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                  <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                                  <body name="cable_b14" pos="0.035 0 0" gravcomp="1">
-                                    <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                                    <joint name="cable_j14" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                    <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                                    <body name="cable_b15" pos="0.035 0 0" gravcomp="1">
-                                      <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                                      <joint name="cable_j15" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                      <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                                      <body name="cable_b16" pos="0.035 0 0" gravcomp="1">
-                                        <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                                        <joint name="cable_j16" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                        <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                                        <body name="cable_b17" pos="0.035 0 0" gravcomp="1">
-                                          <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                                          <joint name="cable_j17" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                          <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                                          <body name="cable_b18" pos="0.035 0 0" gravcomp="1">
-                                            <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                                            <joint name="cable_j18" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                            <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                                            <body name="cable_b19" pos="0.035 0 0" gravcomp="1">
-                                              <inertial pos="0.0175 0 0" mass="0.0007" diaginertia="1.4e-09 7.21583333e-08 7.21583333e-08"/>
-                                              <joint name="cable_j19" type="hinge" axis="0 0 1" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                              <joint name="cable_b19_pitch" type="hinge" axis="0 1 0" stiffness="0.035903916" damping="0.00443642557" armature="1.3704544e-05"/>
-                                              <geom type="capsule" fromto="0 0 0 0.035 0 0" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
-                                              <site name="cable_tip" pos="0.035 0 0" size="0.002" group="4"/>
+      <body name="cable_b0" pos="0 0 0.1" quat="0 1 0 0" childclass="cable">
+        <inertial pos="0.00921052632 0 0" mass="0.000368421053" diaginertia="7.36842105e-10 1.07866064e-08 1.07866064e-08"/>
+        <geom fromto="0 0 0 0.0184210526 0 0"/>
+        <body name="cable_b1" pos="0.0184210526 0 0" childclass="cable">
+          <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+          <joint name="cable_j1" stiffness="0.0341087202" damping="0.00421460429"/>
+          <geom fromto="0 0 0 0.0368421053 0 0"/>
+          <body name="cable_b2" pos="0.0368421053 0 0" childclass="cable">
+            <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+            <joint name="cable_j2" stiffness="0.0341087202" damping="0.00421460429"/>
+            <geom fromto="0 0 0 0.0368421053 0 0"/>
+            <geom name="cable_c2" class="cable_node"/>
+            <body name="cable_b3" pos="0.0368421053 0 0" childclass="cable">
+              <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+              <joint name="cable_j3" stiffness="0.0341087202" damping="0.00421460429"/>
+              <geom fromto="0 0 0 0.0368421053 0 0"/>
+              <geom name="cable_c3" class="cable_node"/>
+              <body name="cable_b4" pos="0.0368421053 0 0" childclass="cable">
+                <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                <joint name="cable_j4" stiffness="0.0341087202" damping="0.00421460429"/>
+                <geom fromto="0 0 0 0.0368421053 0 0"/>
+                <geom name="cable_c4" class="cable_node"/>
+                <body name="cable_b5" pos="0.0368421053 0 0" childclass="cable">
+                  <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                  <joint name="cable_j5" stiffness="0.0341087202" damping="0.00421460429"/>
+                  <geom fromto="0 0 0 0.0368421053 0 0"/>
+                  <geom name="cable_c5" class="cable_node"/>
+                  <body name="cable_b6" pos="0.0368421053 0 0" childclass="cable">
+                    <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                    <joint name="cable_j6" stiffness="0.0341087202" damping="0.00421460429"/>
+                    <geom fromto="0 0 0 0.0368421053 0 0"/>
+                    <geom name="cable_c6" class="cable_node"/>
+                    <body name="cable_b7" pos="0.0368421053 0 0" childclass="cable">
+                      <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                      <joint name="cable_j7" stiffness="0.0341087202" damping="0.00421460429"/>
+                      <geom fromto="0 0 0 0.0368421053 0 0"/>
+                      <geom name="cable_c7" class="cable_node"/>
+                      <body name="cable_b8" pos="0.0368421053 0 0" childclass="cable">
+                        <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                        <joint name="cable_j8" stiffness="0.0341087202" damping="0.00421460429"/>
+                        <geom fromto="0 0 0 0.0368421053 0 0"/>
+                        <geom name="cable_c8" class="cable_node"/>
+                        <body name="cable_b9" pos="0.0368421053 0 0" childclass="cable">
+                          <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                          <joint name="cable_j9" stiffness="0.0341087202" damping="0.00421460429"/>
+                          <geom fromto="0 0 0 0.0368421053 0 0"/>
+                          <geom name="cable_c9" class="cable_node"/>
+                          <body name="cable_b10" pos="0.0368421053 0 0" childclass="cable">
+                            <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                            <joint name="cable_j10" stiffness="0.0341087202" damping="0.00421460429"/>
+                            <geom fromto="0 0 0 0.0368421053 0 0"/>
+                            <geom name="cable_c10" class="cable_node"/>
+                            <body name="cable_b11" pos="0.0368421053 0 0" childclass="cable">
+                              <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                              <joint name="cable_j11" stiffness="0.0341087202" damping="0.00421460429"/>
+                              <geom fromto="0 0 0 0.0368421053 0 0"/>
+                              <geom name="cable_c11" class="cable_node"/>
+                              <body name="cable_b12" pos="0.0368421053 0 0" childclass="cable">
+                                <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                                <joint name="cable_j12" stiffness="0.0341087202" damping="0.00421460429"/>
+                                <geom fromto="0 0 0 0.0368421053 0 0"/>
+                                <geom name="cable_c12" class="cable_node"/>
+                                <body name="cable_b13" pos="0.0368421053 0 0" childclass="cable">
+                                  <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                                  <joint name="cable_j13" stiffness="0.0341087202" damping="0.00421460429"/>
+                                  <geom fromto="0 0 0 0.0368421053 0 0"/>
+                                  <geom name="cable_c13" class="cable_node"/>
+                                  <body name="cable_b14" pos="0.0368421053 0 0" childclass="cable">
+                                    <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                                    <joint name="cable_j14" stiffness="0.0341087202" damping="0.00421460429"/>
+                                    <geom fromto="0 0 0 0.0368421053 0 0"/>
+                                    <geom name="cable_c14" class="cable_node"/>
+                                    <body name="cable_b15" pos="0.0368421053 0 0" childclass="cable">
+                                      <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                                      <joint name="cable_j15" stiffness="0.0341087202" damping="0.00421460429"/>
+                                      <geom fromto="0 0 0 0.0368421053 0 0"/>
+                                      <geom name="cable_c15" class="cable_node"/>
+                                      <body name="cable_b16" pos="0.0368421053 0 0" childclass="cable">
+                                        <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                                        <joint name="cable_j16" stiffness="0.0341087202" damping="0.00421460429"/>
+                                        <geom fromto="0 0 0 0.0368421053 0 0"/>
+                                        <geom name="cable_c16" class="cable_node"/>
+                                        <body name="cable_b17" pos="0.0368421053 0 0" childclass="cable">
+                                          <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                                          <joint name="cable_j17" stiffness="0.0341087202" damping="0.00421460429"/>
+                                          <geom fromto="0 0 0 0.0368421053 0 0"/>
+                                          <geom name="cable_c17" class="cable_node"/>
+                                          <body name="cable_b18" pos="0.0368421053 0 0" childclass="cable">
+                                            <inertial pos="0.0184210526 0 0" mass="0.000736842105" diaginertia="1.47368421e-09 8.40823249e-08 8.40823249e-08"/>
+                                            <joint name="cable_j18" stiffness="0.0341087202" damping="0.00421460429"/>
+                                            <geom fromto="0 0 0 0.0368421053 0 0"/>
+                                            <geom name="cable_c18" class="cable_node"/>
+                                            <body name="cable_b19" pos="0.0368421053 0 0" childclass="cable">
+                                              <inertial pos="0.00921052632 0 0" mass="0.000368421053" diaginertia="7.36842105e-10 1.07866064e-08 1.07866064e-08"/>
+                                              <joint name="cable_j19" stiffness="0.0341087202" damping="0.00421460429"/>
+                                              <geom fromto="0 0 0 0.0184210526 0 0"/>
+                                              <site name="cable_tip" pos="0.0184210526 0 0" size="0.002" group="4"/>
                                             </body>
                                           </body>
                                         </body>
@@ -126,9 +150,9 @@
   <equality>
     <weld name="demo_grip1" body1="arm1/link7" body2="demo_grip1" relpose="0 0 0.045 6.123234e-17 0 0 1" solref="0.004 1"/>
     <weld name="demo_grip2" body1="arm2/link7" body2="demo_grip2" relpose="0 0 0.045 1 0 0 0" solref="0.004 1"/>
-    <weld name="cable_weld" body1="cable_b19" body2="demo_grip2" relpose="0.035 0 0.1 0 -1 -0 -0" solref="0.004 1"/>
+    <weld name="cable_weld" body1="cable_b19" body2="demo_grip2" relpose="0.0184210526 0 0.1 0 -1 -0 -0" solref="0.004 1"/>
   </equality>
   <keyframe>
-    <key name="hold" qpos="-0.523598599 1.23693431 0 1.87050104 0 0.633566733 -0.748530549 -0.523598599 1.23693431 0 1.87050104 0 0.633566733 0.749268844 0.04 -2.14003722e-17 0.86 0 0.93077648 0.365588763 0 0 0.0109842415 -0.146947541 -0.0419160935 -0.105524875 -0.0845027539 -0.063247278 -0.126996822 -0.0209737546 -0.169377394 8.8817842e-16 -0.169177637 -0.0211699391 -0.126792358 -0.0634410477 -0.0842990634 -0.105714197 -0.0419035154 -0.147792584 0.0109932194 0 0.66 -1.80915766e-17 0.86 2.87273797e-17 0.930641461 -0.365932331 -7.3059657e-17" ctrl="-0.523598599 1.23693431 0 1.87050104 0 0.633566733 -0.748530549 -0.523598599 1.23693431 0 1.87050104 0 0.633566733 0.749268844"/>
+    <key name="hold" qpos="-0.523598599 1.23693431 0 1.87050104 0 0.633566733 -0.748530549 -0.523598599 1.23693431 0 1.87050104 0 0.633566733 0.749268844 0.04 -2.14003722e-17 0.86 0 0.93077648 0.365588763 0 0.999989997 0 0 0.00447278327 0.999330955 0 0 -0.0365737965 0.998339785 0 0 -0.0575992476 0.999655699 0 0 -0.0262389599 0.997653278 0 0 -0.0684685108 0.999876425 0 0 -0.0157204973 0.99687083 0 0 -0.079047762 0.999986459 0 0 -0.00520394309 0.995980515 0 0 -0.0895701563 1 0 0 4.4408921e-16 0.995988984 0 0 -0.089475937 0.999985972 0 0 -0.00529679486 0.996878536 0 0 -0.0789505197 0.99987497 0 0 -0.0158128031 0.997660008 0 0 -0.0683703759 0.999653298 0 0 -0.0263302924 0.998330484 0 0 -0.0577602299 0.999321621 0 0 -0.0368279391 0.999989987 0 0 0.00447503289 0.66 -1.80915766e-17 0.86 2.87273797e-17 0.930641461 -0.365932331 -7.3059657e-17" ctrl="-0.523598599 1.23693431 0 1.87050104 0 0.633566733 -0.748530549 -0.523598599 1.23693431 0 1.87050104 0 0.633566733 0.749268844"/>
   </keyframe>
 </mujoco>

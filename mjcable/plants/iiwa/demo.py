@@ -26,6 +26,7 @@ from mjcable.plants.iiwa.scene import (
     CHAIN_FRAME,
     GRIPPER_YAW,
     JOINTS,
+    TABLE_BIT,
     scene_xml,
 )
 from mjcable.plants.mujoco_iiwa import MujocoIiwaPlant
@@ -35,10 +36,10 @@ Pose = tuple[np.ndarray, np.ndarray]
 
 _HEADER = (
     "<!--",
-    "  The viewer demo for models/scene.xml (which includes this file): a default cable of",
-    "  20 capsules, hinges about the plane normal and a pitch hinge in each end capsule",
-    "  (mjcable.cables.mjchain's chain for the tasks'",
-    "  0.70 m, 4 mm cable, planar as the plant's default, written out), held by two floating",
+    "  The viewer demo for models/scene.xml (which includes this file): the default cable,",
+    "  20 capsules joined by ball joints, lying on the table (a contact sphere at each inner",
+    "  node), second-order (half-length) end capsules (mjcable.cables.mjchain's chain for the",
+    "  tasks' 0.70 m, 4 mm cable, written out), held by two floating",
     '  copies of models/gripper.xml welded to the arms\' flanges, and the keyframe "hold":',
     "  the arms' IK for the cable's end poses. (The",
     "  gripper model asset is declared in scene.xml: MuJoCo resolves a file named in an",
@@ -107,7 +108,8 @@ def demo_xml() -> str:
     "hold" (the arms' IK for the cable's end poses) that the viewer should load."""
     plant = MujocoIiwaPlant(demo_task())
     poses = _gripper_poses(plant)
-    lines = [*_HEADER, '<mujoco model="mjcable_demo">', "  <worldbody>"]
+    lines = [*_HEADER, '<mujoco model="mjcable_demo">', *_default_lines(plant.params)]
+    lines.append("  <worldbody>")
     lines += _gripper_lines(1, poses["arm1"])
     lines += _cable_lines(plant.params, _INDENT + "  ")
     lines.append(f"{_INDENT}</body>")
@@ -148,15 +150,37 @@ def _gripper_lines(e: int, pose: Pose) -> list[str]:
     ]
 
 
+def _default_lines(params: ChainParams) -> list[str]:
+    """The cable's ``<default>`` classes: ``cable`` (ball joints, capsules without contacts)
+    and ``cable_node`` (the node spheres that touch the table, as mjchain's)."""
+    radius = 0.5 * params.diameter
+    armature = float(np.max(params.joint_armature))
+    mu = params.friction
+    return [
+        "  <default>",
+        '    <default class="cable">',
+        f'      <joint type="ball" armature="{armature:.9g}"/>',
+        f'      <geom type="capsule" size="{radius:.9g}" rgba="{_fmt(CABLE_RGBA)}" contype="0" '
+        'conaffinity="0"/>',
+        '      <default class="cable_node">',
+        f'        <geom type="sphere" size="{radius:.9g}" mass="0" group="3" '
+        f'contype="{TABLE_BIT}" conaffinity="0" friction="{mu:.9g} 0.005 0.0001" '
+        f'solimp="{_fmt(params.contact_solimp)}"/>',
+        "      </default>",
+        "    </default>",
+        "  </default>",
+    ]
+
+
 def _cable_lines(params: ChainParams, depth: str) -> list[str]:
     """The chain as nested capsule bodies (indented from `depth`), straight at rest (qpos0):
-    hinges about the plane normal between capsules and a pitch hinge in each end capsule (as
-    :func:`mjcable.cables.mjchain.make_planar`), the tip site in the last capsule."""
-    lengths, radius = params.segment_lengths, 0.5 * params.diameter
+    ball joints between capsules, a contact sphere at each node 2 .. M - 2, the tip site in the
+    last capsule (as :mod:`mjcable.cables.mjchain` builds the default cable; its twist springs
+    are the plant's, not MJCF's)."""
+    lengths = params.segment_lengths
     stiffness = params.joint_stiffness
     damping = np.broadcast_to(np.asarray(params.joint_damping, dtype=float), stiffness.shape)
-    armature = float(np.max(params.joint_armature))
-    rgba = _fmt(CABLE_RGBA)
+    radius = 0.5 * params.diameter
     lines = []
     for k, length in enumerate(lengths):
         mass = params.linear_density * length
@@ -166,27 +190,19 @@ def _cable_lines(params: ChainParams, depth: str) -> list[str]:
             where = f'pos="{_fmt(CHAIN_FRAME[0])}" quat="{_fmt(CHAIN_FRAME[1])}"'
         else:  # straight at rest (qpos0); the keyframe bends the joints
             where = f'pos="{_fmt([lengths[k - 1], 0, 0])}"'
-        lines.append(f'{depth}<body name="cable_b{k}" {where} gravcomp="1">')
+        lines.append(f'{depth}<body name="cable_b{k}" {where} childclass="cable">')
         lines.append(
             f'{depth}  <inertial pos="{_fmt([0.5 * length, 0, 0])}" mass="{mass:.9g}" '
             f'diaginertia="{_fmt([axial, transverse, transverse])}"/>'
         )
         if k > 0:
             lines.append(
-                f'{depth}  <joint name="cable_j{k}" type="hinge" axis="0 0 1" '
-                f'stiffness="{float(stiffness[k - 1]):.9g}" damping="{float(damping[k - 1]):.9g}" '
-                f'armature="{armature:.9g}"/>'
+                f'{depth}  <joint name="cable_j{k}" stiffness="{float(stiffness[k - 1]):.9g}" '
+                f'damping="{float(damping[k - 1]):.9g}"/>'
             )
-        if k in (0, len(lengths) - 1):
-            lines.append(
-                f'{depth}  <joint name="cable_b{k}_pitch" type="hinge" axis="0 1 0" '
-                f'stiffness="{float(stiffness[0]):.9g}" damping="{float(damping[0]):.9g}" '
-                f'armature="{armature:.9g}"/>'
-            )
-        lines.append(
-            f'{depth}  <geom type="capsule" fromto="0 0 0 {length:.9g} 0 0" size="{radius:.9g}" '
-            f'rgba="{rgba}" contype="0" conaffinity="0"/>'
-        )
+        lines.append(f'{depth}  <geom fromto="0 0 0 {length:.9g} 0 0"/>')
+        if 2 <= k <= len(lengths) - 2:
+            lines.append(f'{depth}  <geom name="cable_c{k}" class="cable_node"/>')
         depth += "  "
     lines.append(
         f'{depth}<site name="cable_tip" pos="{lengths[-1]:.9g} 0 0" size="0.002" group="4"/>'
@@ -247,8 +263,9 @@ def _hold_keyframe(
     for e, arm in enumerate(ARMS, start=1):
         adr = full.joint(f"demo_grip{e}").qposadr[0]
         fd.qpos[adr : adr + 3], fd.qpos[adr + 3 : adr + 7] = poses[arm]
-    for k, angle in enumerate(np.asarray(plant.handles.initial_angles), start=1):
-        fd.qpos[full.joint(f"cable_j{k}").qposadr[0]] = angle
+    for name in plant.handles.joints:  # the plant's initial joint quaternions, by name
+        src, dst = m.joint(name).qposadr[0], full.joint(name).qposadr[0]
+        fd.qpos[dst : dst + 4] = d.qpos[src : src + 4]
     mujoco.mj_forward(full, fd)
     worst = max((abs(fd.efc_pos[i]) for i in range(fd.nefc) if fd.efc_type[i] == 0), default=0.0)
     if worst > 1e-6:
