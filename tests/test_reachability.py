@@ -48,6 +48,41 @@ def test_mujoco_chain_settles_where_chain_statics_says(name):
     assert np.linalg.norm(measured - task.desired, axis=1).max() > 5e-3
 
 
+@pytest.mark.parametrize(
+    "options, tolerance",
+    [({"planar": True, "on_table": False}, 1e-5), ({"friction": 0.0}, 5e-5)],
+    ids=["hinges", "ball-joints-on-a-frictionless-table"],
+)
+def test_corrected_chain_settles_where_its_statics_say(options, tolerance):
+    """The same for the default's second-order ends (half-length end capsules): the chain in
+    its plane settles within 0.01 mm of corrected_chain_statics' equilibrium, the default
+    ball-joint chain on a frictionless table within 0.05 mm (measured 0.023: its contacts are
+    soft), and the plant returns that model as its statics."""
+    from mjcable.cables.statics import corrected_chain_statics
+    from mjcable.plants.mujoco_cable import MujocoCablePlant
+
+    task = load_task(TASKS / "bmdeform-tc3.toml")
+    plant = MujocoCablePlant(task, **options)
+    statics = plant.statics()
+    reference = corrected_chain_statics(task)
+    assert statics.n == reference.n == 39 and np.array_equal(statics.k, reference.k)
+    g0, g1 = poses_from_shape(task.initial), poses_from_shape(task.desired)
+    for k in range(1, 201):
+        plant.move(g0 + (g1 - g0) * k / 200, 0.02)
+    plant.move(g1, 3.0)
+    measured = plant.measure()
+
+    eq = statics.solve_from_points(g0, resample_by_arclength(task.initial, statics.n))
+    for s in np.linspace(0.0, 1.0, 41)[1:]:
+        eq = statics.continue_to(eq, g0 + (g1 - g0) * s)
+    predicted = arclength_weights(statics.n, task.cable.points) @ eq.points
+    assert np.linalg.norm(measured - predicted, axis=1).max() < tolerance
+    # the chain's nodes are the odd model points; the even ones between them lie midway on
+    # straight capsules
+    mid = eq.points[2:-2:2]
+    assert np.abs(mid - 0.5 * (eq.points[1:-3:2] + eq.points[3:-1:2])).max() < 1e-6
+
+
 def test_chain_of_n_minus_1_capsules_is_the_planners_model():
     task = load_task(TASKS / "bideform-tc4.toml")
     assert best_error(task)["e_mean_mm"] < 1e-3

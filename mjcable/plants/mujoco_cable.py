@@ -308,7 +308,11 @@ class MujocoCablePlant(IdealGripperPlant):
         """The chain's quasi-static model, where it has one
         (:func:`mjcable.cables.statics.held_chain_statics`)."""
         return held_chain_statics(
-            self.task, self.params, planar=self.planar, on_table=self.on_table
+            self.task,
+            self.params,
+            planar=self.planar,
+            on_table=self.on_table,
+            friction=self.friction,
         )
 
     def diagnostics(self) -> dict[str, Any]:
