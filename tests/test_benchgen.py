@@ -114,11 +114,12 @@ def test_generated_shapes_are_equilibria_of_their_model(generated):
             statics = benchgen.statics_for(task.cable, model)
             poses = task.benchmark.generating_poses.reshape(-1, 2, 3)
             for shape, at in ((task.initial, poses[0]), (task.desired, poses[-1])):
-                fine = shape if model == "mass-spring" else resample_by_arclength(shape, 21)
+                n = statics.model.n
+                fine = shape if model == "mass-spring" else resample_by_arclength(shape, n)
                 eq = statics.model.solve(at, segment_angles(fine))
                 seen = eq.points
-                if model == "mujoco":
-                    seen = arclength_weights(21, task.cable.points) @ eq.points
+                if model != "mass-spring":
+                    seen = arclength_weights(n, task.cable.points) @ eq.points
                 assert eq.stable
                 assert np.linalg.norm(seen - shape, axis=1).max() < 1e-5, task.name
 

@@ -40,7 +40,7 @@ SETUP_DOF = {
 }
 
 #: The statics a benchmark task can be made on (mjcable.experiments.benchgen.MODELS).
-BENCHMARK_MODELS = ("mass-spring", "mujoco")
+BENCHMARK_MODELS = ("mass-spring", "mujoco", "mujoco-paper-ends")
 
 
 @dataclass(frozen=True)

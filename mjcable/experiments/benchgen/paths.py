@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
-from mjcable.cables.statics import chain_statics
+from mjcable.cables.statics import chain_statics, corrected_chain_statics
 from mjcable.core import workspace
 from mjcable.core.geometry import resample_by_arclength, segment_angles, self_intersects, unit
 from mjcable.core.shape_rules import curvature_limit
@@ -22,7 +22,10 @@ from mjcable.errors import ConfigError, MjcableError, TaskError
 from mjcable.experiments.oracle import MAX_STRETCH_FRACTION, arclength_weights
 from mjcable.experiments.taskgen import MIN_SOFTEST_MODE
 
-MODELS = ("mass-spring", "mujoco")
+#: "mujoco" is the MuJoCo plants' default chain (second-order, half-length end capsules);
+#: "mujoco-paper-ends" the chain with the paper's rigid full-length end capsules, on which the
+#: published reconfig-chain set was made.
+MODELS = ("mass-spring", "mujoco", "mujoco-paper-ends")
 CHAIN_SEGMENTS = 20
 
 #: Largest end distance along a path, as a fraction of L: beyond it the cable is nearly taut.
@@ -55,18 +58,31 @@ class Statics:
     name: str
     model: ElasticaModel
     cable: Cable
+    #: Flexible segments and the distance between flexible joints: the model's n - 1 and l_s,
+    #: or half and twice them on the corrected chain's half-length grid, whose every other joint
+    #: stands for a rigid capsule.
+    segments: int = 0
+    joint_spacing: float = 0.0
     _w: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.model.n != self.cable.points:
             self._w = arclength_weights(self.model.n, self.cable.points)
+        if not self.segments:
+            self.segments, self.joint_spacing = self.model.n - 1, self.model.l_s
 
     def observe(self, eq: Equilibrium) -> np.ndarray:
         return eq.points if self._w is None else self._w @ eq.points
 
     def margin(self, eq: Equilibrium) -> float:
-        """Softest mode scaled to the task's N: comparable with taskgen.MIN_SOFTEST_MODE."""
+        """Softest mode scaled to the task's N: comparable with taskgen.MIN_SOFTEST_MODE (it
+        falls as the square of the number of segments). On the half-length grid each capsule's
+        angle is two of the model's angles, which halves the eigenvalue of the same mode: it is
+        scaled by segments / (n - 1) as well (0.45-0.48 of a uniform 19-segment chain's
+        unscaled, measured on three shipped shapes)."""
         scale = ((self.model.n - 1) / (self.cable.points - 1)) ** 2
+        if self.segments != self.model.n - 1:
+            scale *= self.segments / (self.model.n - 1)
         return self.model.softest_mode(eq) * scale
 
     def from_shape(self, poses: np.ndarray, shape: np.ndarray) -> Equilibrium:
@@ -91,10 +107,13 @@ def statics_for(cable: Cable, model: str) -> Statics:
     """The named model of `cable` (one of MODELS)."""
     if model == "mass-spring":
         return Statics(model, ElasticaModel(cable.points, cable.segment_length), cable)
-    if model == "mujoco":
+    if model in ("mujoco", "mujoco-paper-ends"):
         shape = np.zeros((cable.points, 2))
         holder = Task("statics", "BMDeform", "", cable, shape, shape)
-        return Statics(model, chain_statics(holder, CHAIN_SEGMENTS), cable)
+        if model == "mujoco-paper-ends":
+            return Statics(model, chain_statics(holder, CHAIN_SEGMENTS), cable)
+        grid = corrected_chain_statics(holder, CHAIN_SEGMENTS)
+        return Statics(model, grid, cable, segments=CHAIN_SEGMENTS - 1, joint_spacing=2 * grid.l_s)
     raise ConfigError(f"--model: expected one of {', '.join(MODELS)}, got {model!r}")
 
 
@@ -132,7 +151,7 @@ def _check_state(statics: Statics, eq: Equilibrium, start: bool = False) -> None
             raise PathRejected("arm reach", f"end {end + 1} pose {np.round(eq.poses[end], 3)}")
     if self_intersects(eq.points):
         raise PathRejected("self-crossing")
-    bend = float(np.abs(np.diff(eq.theta)).max()) / statics.model.l_s
+    bend = float(np.abs(np.diff(eq.theta)).max()) / statics.joint_spacing
     if bend > curvature_limit(cable):
         raise PathRejected("too sharp", f"curvature {bend:.1f} /m")
 
