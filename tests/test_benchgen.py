@@ -135,6 +135,17 @@ def _arch_poses(a1: float, a2: float, dist: float) -> np.ndarray:
     return np.array([[0.02, 0.0, a1], [0.02 + dist, 0.0, a2]])
 
 
+def test_a_chain_task_is_at_rest_on_the_default_mujoco_plant(generated):
+    """Tasks made with --model mujoco are equilibria of the plants' default chain (corrected
+    ends): on a frictionless table it settles onto each initial shape at its grasp poses."""
+    from mjcable.plants import make_plant
+
+    for task in generated["mujoco"][:3]:
+        plant = make_plant("mujoco", task, friction=0.0)
+        plant.move(task.grasp_poses(), 3.0)
+        assert np.linalg.norm(plant.measure() - task.initial, axis=1).max() < 5e-5, task.name
+
+
 def test_the_snap_detector_catches_a_snap_through(monkeypatch):
     """Turning end 1 of an arch hard against its bulge snaps it through; with the fold margin
     switched off, the jump itself is caught."""

@@ -209,7 +209,7 @@ def _case8(records: list[dict]):
         ax.axis("off")
     fig.suptitle(
         "case 8: held at the desired poses (green), mass-spring (blue o) vs MuJoCo "
-        "(orange x), the plants' default paper ends; title: largest difference",
+        "(orange x), paper ends on both; title: largest difference",
         fontsize=8,
     )
     return fig

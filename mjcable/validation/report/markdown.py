@@ -182,8 +182,10 @@ def _cross_section(records: list[dict], figs: dict[str, str]) -> list[str]:
     md.append(
         "Both plants start at the task's desired shape and are held at its grasp poses "
         "(4 s, then 1 s more to check they settled); the MuJoCo chain (20 capsules) is measured "
-        "at the task's 10 points by arc length. Columns: the largest point distance between "
-        "the models, with the plants' default paper ends and with corrected ends on both; then "
+        "at the task's 10 points by arc length, on a frictionless table (statics: friction "
+        "would hold it short of its equilibrium). Columns: the largest point distance between "
+        "the models, with paper ends on both (the mass-spring plant's default) and with "
+        "corrected ends on both (the MuJoCo plants' default); then "
         "how far each settles from the continuum rod held at the same poses (the mass-spring "
         "model with corrected ends at 81 points, resampled to the task's points; ~0.05 mm "
         "from the elastica by case 3). The desired shapes are equilibria of the 10-point "
@@ -195,7 +197,7 @@ def _cross_section(records: list[dict], figs: dict[str, str]) -> list[str]:
         if paper:
             worst = max(paper, key=lambda r: r["error"])
             md.append(
-                f"\nLargest difference with the default ends: {1e3 * worst['error']:.2f} mm "
+                f"\nLargest difference with paper ends on both: {1e3 * worst['error']:.2f} mm "
                 f"({_pct(worst['relative_to_length'])} of L) on {worst['task']}.\n"
             )
     md.append(f"![case 8]({figs.get('8', '')})\n")
