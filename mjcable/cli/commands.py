@@ -319,7 +319,14 @@ def cmd_friction_study(args) -> int:
         _load_task(path)
     out = prepare_output_dir(args.out)
     result = run_study(
-        paths, args.models, args.planners, args.frictions, out, jobs=args.jobs, quiet=args.quiet
+        paths,
+        args.models,
+        args.planners,
+        args.frictions,
+        out,
+        jobs=args.jobs,
+        quiet=args.quiet,
+        resume=args.resume,
     )
     ok = sum(bool(r["success"]) for r in result["runs"])
     print(

@@ -151,6 +151,7 @@ def run_study(
     *,
     jobs: int = 1,
     quiet: bool = False,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """Both measurements; writes results.json, report.md and friction_study.png in `out` and
     returns {"runs": [...], "hysteresis": [...]}."""
@@ -166,7 +167,12 @@ def run_study(
         if not quiet:
             print(f"friction {mu:g}: {len(job_list)} runs", flush=True)
         summaries = run_batch(
-            job_list, out / f"friction-{mu:g}", workers=jobs, plots=False, quiet=quiet
+            job_list,
+            out / f"friction-{mu:g}",
+            workers=jobs,
+            plots=False,
+            quiet=quiet,
+            resume=resume,
         )
         by_path = {info.path: info for info in infos}
         for job, summary in zip(job_list, summaries, strict=True):
