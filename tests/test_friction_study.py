@@ -54,3 +54,21 @@ def test_a_plant_without_friction_is_refused_with_one_line(tmp_path):
         "mjcable friction-study: --models: the mass-spring plant has no friction option"
     ]
     assert not out.exists()
+
+
+def test_the_report_tables_every_friction_and_counts_failures(tmp_path):
+    runs = [
+        {"model": "mujoco", "planner": "route", "friction": mu, "success": ok, "e_mean_mm": e}
+        for mu, ok, e in ((0.0, True, 0.2), (0.0, False, 3.0), (0.3, False, 1.5))
+    ]
+    loops = [
+        {"model": "mujoco", "friction": 0.0, "gap_mm": 0.0, "creep_mm_per_s": 0.0},
+        {"model": "mujoco", "friction": 0.3, "gap_mm": 2.0, "creep_mm_per_s": 0.02},
+        {"model": "mujoco", "friction": 0.3, "gap_mm": None, "creep_mm_per_s": None},
+    ]
+    figure = fs.plot_study(tmp_path / "f.png", runs, loops, [0.0, 0.3])
+    text = fs.report_markdown(runs, loops, ["mujoco"], ["route"], [0.0, 0.3], 60.0, 1, figure)
+    assert "| `mujoco` | `route` | 1/2; 1.60 mm | 0/1; 1.50 mm |" in text
+    assert "| `mujoco` | 0.00 / 0.00 | 2.00 / 2.00 (1 failed) |" in text
+    assert "| model: creep (mm/s) |" in text and "in 1.0 min wall" in text
+    assert (tmp_path / "f.png").stat().st_size > 1000

@@ -224,9 +224,9 @@ def hysteresis_table(loops: list[dict[str, Any]], frictions: list[float]) -> str
     """Rows per model, a column per friction: median and largest gap (mm), failures; then the
     same for the creep (mm/s)."""
     return (
-        _loop_table(loops, frictions, "gap_mm", 2)
+        _loop_table(loops, frictions, "gap_mm", 2, "gap (mm)")
         + "\n\n"
-        + _loop_table(loops, frictions, "creep_mm_per_s", 4)
+        + _loop_table(loops, frictions, "creep_mm_per_s", 4, "creep (mm/s)")
     )
 
 
@@ -289,6 +289,7 @@ def plot_study(
         right.plot(frictions, top, marker="^", linestyle="--", label=f"{model} largest")
     right.set_xlabel("friction coefficient")
     right.set_ylabel("two-sided gap (mm)")
+    right.set_yscale("symlog", linthresh=0.01)  # a branch switch is 100x a friction gap
     right.set_title("hysteresis: same poses from two sides")
     right.legend(fontsize=7)
     fig.tight_layout()
@@ -306,7 +307,8 @@ def report_markdown(runs, loops, models, planners, frictions, wall, n_tasks, fig
             "",
             f"{n_tasks} tasks x models {', '.join(models)} x planners {', '.join(planners)} x "
             f"friction {', '.join(f'{mu:g}' for mu in frictions)}; {len(runs)} runs and "
-            f"{len(loops)} two-sided approaches in {wall / 60:.1f} min wall.",
+            f"{len(loops)} two-sided approaches"
+            + ("." if wall is None else f" in {wall / 60:.1f} min wall."),
             "",
             "## Final error",
             "",
