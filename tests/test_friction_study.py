@@ -72,3 +72,21 @@ def test_the_report_tables_every_friction_and_counts_failures(tmp_path):
     assert "| `mujoco` | 0.00 / 0.00 | 2.00 / 2.00 (1 failed) |" in text
     assert "| model: creep (mm/s) |" in text and "in 1.0 min wall" in text
     assert (tmp_path / "f.png").stat().st_size > 1000
+
+
+def test_a_target_near_taut_keeps_a_sixty_fourth_of_the_path_past_it():
+    start = np.array([[0.0, 0.0, 0.0], [0.4, 0.0, 0.0]])
+    target = np.array([[0.0, 0.0, 0.0], [0.69, 0.0, 0.0]])  # 0.69 m apart, a 0.7 m cable
+    beyond = fs.overshoot_poses(start, target, length=0.7)
+    np.testing.assert_allclose(beyond, target + (target - start) / 64)
+
+
+def test_a_plugin_plant_without_options_is_refused_with_one_line(tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "mjcable", "friction-study", "--out", str(tmp_path / "o")]
+        + ["--models", "mjcable.plants.base:Plant"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "no friction option" in done.stderr

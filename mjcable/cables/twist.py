@@ -6,8 +6,10 @@ resists twist less than bending (GJ = EI / (1 + nu), see
 :mod:`mjcable.cables.chain_params`), so with the joints' stiffness set to the bending k_j this
 adds, before every physics step, the torque ``(k_j - k_t) r_x`` about the capsule's axis (body x):
 the joint then resists bending with k_j and twist with k_t, the diagonal stiffness of a discrete
-Cosserat rod in rotation-vector strains. The torque is written to ``qfrc_applied`` and held over
-the step, like MuJoCo's own explicit joint springs.
+Cosserat rod in rotation-vector strains, to first order in the joint's rotation (with k_t != k_j
+the exact gradient of that energy differs from this torque by about r x (K r) / 2, second order).
+The torque is written to ``qfrc_applied`` and held over the step, like MuJoCo's own explicit
+joint springs.
 """
 
 from __future__ import annotations

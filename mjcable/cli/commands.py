@@ -311,7 +311,8 @@ def cmd_friction_study(args) -> int:
 
     _check_plugins(args.models, args.planners)
     for model in args.models:
-        if "friction" not in getattr(plant_class(model), "OPTIONS", {}):
+        declared = plant_class(model).OPTIONS or {}
+        if "friction" not in declared:
             raise ConfigError(f"--models: the {model} plant has no friction option")
         check_plant_resources(model)
     paths = sample_tasks(args.tasks or args.default_task_folders, args.sample)

@@ -198,7 +198,11 @@ def _add_friction_study(sub, plants: list[str], planners: list[str]) -> None:
         default=min(2, os.cpu_count() or 1),
         help="parallel runs (default: up to 2)",
     )
-    p.add_argument("--resume", action="store_true", help="skip runs already done in --out")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip planner runs already done in --out (the hysteresis is measured again)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(
         default_task_folders=[tasks_dir(), benchmarks_dir() / "reconfig-chain" / "tasks"]

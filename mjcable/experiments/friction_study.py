@@ -1,6 +1,6 @@
 """`mjcable friction-study`: what the table's friction does to the planners and to the cable.
 
-Two measurements for each friction coefficient (default 0, 0.1, 0.3, 0.6) on the chain plants
+Three measurements for each friction coefficient (default 0, 0.1, 0.3, 0.6) on the chain plants
 (any plant with a ``friction`` option):
 
 - **Final error.** Every task x model x planner, run as `mjcable benchmark` runs it
@@ -11,8 +11,8 @@ Two measurements for each friction coefficient (default 0, 0.1, 0.3, 0.6) on the
   past them to P + 0.25 (P - P0) and back (side B), at bounded speed (0.05 m/s, 0.25 rad/s), and
   are held still for 5 s. The largest point distance between the two settled shapes is the
   hysteresis: zero for an elastic cable with one equilibrium at P, and the friction's hold on
-  the shape otherwise. The overshoot is halved (up to three times) where it would pull the
-  grippers further apart than 0.95 L.
+  the shape otherwise. The overshoot is halved (down to 1/64 of the path) where it would pull
+  the grippers further apart than 0.95 L.
 - **Creep.** Side A's settled cable held still for 30 s more: the largest point displacement
   over that time divided by it (mm/s). A cable resting on a table should stay put.
 
@@ -45,7 +45,7 @@ SPEED = (0.05, 0.25)
 SETTLE_S = 5.0
 #: Creep: side A's settled cable is held still this much longer (s).
 CREEP_S = 30.0
-#: Step of the hysteresis moves (s), as the runner's control period.
+#: Step of the hysteresis moves (s): each a straight, slow leg (the bench motion's move length).
 STEP_S = 0.05
 
 
@@ -91,8 +91,10 @@ def _hold(plant: Any, seconds: float = SETTLE_S) -> np.ndarray:
 
 
 def overshoot_poses(start: np.ndarray, target: np.ndarray, length: float) -> np.ndarray:
-    """P + OVERSHOOT (P - P0), halved up to three times while the grippers would be more than
-    0.95 `length` apart."""
+    """P + OVERSHOOT (P - P0), halved while the grippers would be more than 0.95 `length` apart:
+    a quarter, an eighth, a sixteenth, a thirty-second of the path, and then a sixty-fourth
+    whatever the gap (a target already near taut keeps a small overshoot, which may take the
+    grippers past 0.95 `length`; the row records its size)."""
     fraction = OVERSHOOT
     for _ in range(4):
         beyond = target + fraction * (target - start)
@@ -117,18 +119,20 @@ def hysteresis(task_path: str, model: str, friction: float) -> dict[str, Any]:
         shapes = []
         for side in ("A", "B"):
             plant = make_plant(model, task, friction=friction)
-            p0 = np.asarray(plant.poses(), dtype=float).copy()
-            if side == "B":
-                beyond = overshoot_poses(p0, target, task.cable.length)
-                row["overshoot_m"] = float(np.linalg.norm((beyond - target)[:, :2], axis=1).max())
-                _drive(plant, beyond)
-            _drive(plant, target)
-            shapes.append(_hold(plant))
-            if side == "A":  # creep: the settled cable held still for CREEP_S more
-                held = _hold(plant, CREEP_S)
-                row["creep_mm_per_s"] = 1e3 * _largest(held - shapes[0]) / CREEP_S
-            if hasattr(plant, "close"):
-                plant.close()
+            try:
+                p0 = np.asarray(plant.poses(), dtype=float).copy()
+                if side == "B":
+                    beyond = overshoot_poses(p0, target, task.cable.length)
+                    row["overshoot_m"] = _largest((beyond - target)[:, :2])
+                    _drive(plant, beyond)
+                _drive(plant, target)
+                shapes.append(_hold(plant))
+                if side == "A":  # creep: the settled cable held still for CREEP_S more
+                    held = _hold(plant, CREEP_S)
+                    row["creep_mm_per_s"] = 1e3 * _largest(held - shapes[0]) / CREEP_S
+            finally:
+                if hasattr(plant, "close"):
+                    plant.close()
         row["gap_mm"] = 1e3 * _largest(shapes[0] - shapes[1])
         row["reason"] = None
     except MjcableError as exc:
@@ -273,7 +277,7 @@ def plot_study(
     left.set_xlabel("friction coefficient")
     left.set_ylabel("success (%)")
     left.set_ylim(-5, 105)
-    left.set_title("final error: e_mean <= 1 mm")
+    left.set_title("success: e_mean <= 1 mm, e_max <= 5 mm")
     left.legend(fontsize=7)
     for model in sorted({r["model"] for r in loops}):
         med, top = [], []

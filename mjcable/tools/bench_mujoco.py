@@ -1,7 +1,8 @@
 """How much faster than real time the MuJoCo chain plants run, variant by variant: `mujoco`
 (ideal grippers) and `mujoco-iiwa` (two KUKA iiwa 14 arms, mink IK at 100 Hz), the default
 (ball joints on the table) beside the hinge idealisation and one change at a time of the
-table physics (contacts, cone, noslip, impratio, contact softness, timestep, twist springs).
+table physics (contacts, cone, noslip, impratio, contact softness, Jacobian, timestep, twist
+springs).
 
 Each case builds the plant for the demo cable (a 0.70 m arc, :func:`demo_task`), then drives
 both grippers the way the runner does, in 0.05 s moves each followed by ``measure()``, along
@@ -233,6 +234,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="timed runs per variant")
     parser.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS)
     args = parser.parse_args(argv)
+    if args.repeats < 1 or args.segments < 4 or not args.seconds > 0:
+        parser.error("expected --repeats >= 1, --segments >= 4 and --seconds > 0")
     rows = realtime_factors(
         args.segments, models=tuple(args.models), seconds=args.seconds, repeats=args.repeats
     )
