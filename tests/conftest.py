@@ -24,6 +24,20 @@ if "MJCABLE_MENAGERIE" not in os.environ and SHARED_MENAGERIE.is_dir():
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+def require_menagerie():
+    """The Menagerie's iiwa14.xml, or skip the test (fail it under CI, which has the Menagerie)
+    with the error that says how to fix it."""
+    from mjcable import menagerie
+    from mjcable.errors import MenagerieNotFound
+
+    try:
+        return menagerie.iiwa14_xml()
+    except MenagerieNotFound as exc:
+        if os.environ.get("CI"):
+            pytest.fail(f"the iiwa tests need the Menagerie under CI: {exc}")
+        pytest.skip(str(exc))
+
+
 def straight(n: int, length: float, y: float = 0.0) -> list[list[float]]:
     return [[length * i / (n - 1), y] for i in range(n)]
 

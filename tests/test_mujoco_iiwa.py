@@ -18,6 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from conftest import require_menagerie
 
 from mjcable import menagerie
 from mjcable.core import workspace
@@ -35,12 +36,7 @@ def iiwa_xml() -> Path:
     """The Menagerie iiwa14.xml, or skip (fail under CI) with the fixing hint."""
     if SHARED_MENAGERIE.is_dir():
         os.environ.setdefault(menagerie.ENV_VAR, str(SHARED_MENAGERIE))
-    try:
-        return menagerie.iiwa14_xml()
-    except MenagerieNotFound as exc:
-        if os.environ.get("CI"):
-            pytest.fail(f"the iiwa tests need the Menagerie under CI: {exc}")
-        pytest.skip(str(exc))
+    return require_menagerie()
 
 
 @pytest.fixture(scope="module")

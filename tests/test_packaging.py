@@ -13,11 +13,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from conftest import require_menagerie
 
 import mjcable
 from mjcable import cli, menagerie, resources
 from mjcable.core.task import load_task
-from mjcable.errors import ConfigError, MenagerieNotFound
+from mjcable.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = Path(mjcable.__file__).resolve().parent
@@ -99,12 +100,7 @@ def test_export_scene_of_a_task_the_arms_cannot_hold_exits_2(tmp_path, monkeypat
 
 @pytest.fixture(scope="module")
 def iiwa_plant_module():
-    try:
-        menagerie.iiwa14_xml()
-    except MenagerieNotFound as exc:
-        if os.environ.get("CI"):
-            pytest.fail(f"the iiwa tests need the Menagerie under CI: {exc}")
-        pytest.skip(str(exc))
+    require_menagerie()
     from mjcable.plants import mujoco_iiwa
 
     return mujoco_iiwa

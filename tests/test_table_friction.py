@@ -3,15 +3,12 @@ and held still it stays put (creep <= 0.05 mm/s), through the plant API only."""
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
-from conftest import TASKS
+from conftest import TASKS, require_menagerie
 
 from mjcable.core.geometry import poses_from_shape
 from mjcable.core.task import load_task
-from mjcable.errors import MenagerieNotFound
 from mjcable.plants import make_plant
 
 MAX_CREEP_MM_PER_S = 0.05
@@ -32,18 +29,6 @@ def _bend_then_hold(plant, task, hold_s: int = 35):
     return shapes
 
 
-def _need_the_menagerie() -> None:
-    """Skip without the Menagerie's iiwa 14 (fail under CI, which has it)."""
-    from mjcable import menagerie
-
-    try:
-        menagerie.iiwa14_xml()
-    except MenagerieNotFound as exc:
-        if os.environ.get("CI"):
-            pytest.fail(f"the iiwa tests need the Menagerie under CI: {exc}")
-        pytest.skip(str(exc))
-
-
 def _largest_mm(a, b) -> float:
     return 1e3 * float(np.linalg.norm(a - b, axis=1).max())
 
@@ -59,7 +44,7 @@ def test_a_cable_on_the_table_stays_where_it_was_put(plant_name, task):
     cable more than 0.05 mm/s on average; without friction the same move leaves the cable in
     another shape (friction holds it out of elastic equilibrium)."""
     if plant_name == "mujoco-iiwa":
-        _need_the_menagerie()
+        require_menagerie()
     held = _bend_then_hold(make_plant(plant_name, task), task)
     creep = _largest_mm(held[2], held[1]) / 30.0
     assert creep <= MAX_CREEP_MM_PER_S, f"creep {creep:.4f} mm/s"
