@@ -187,9 +187,11 @@ class Episode:
         self.stall.reset()
         self.t_start = self.plant.time
 
-    def step(self, change: np.ndarray) -> None:
+    def step(self, change: np.ndarray, busy: bool = False) -> None:
         """Move the grippers by `change` (2, 3) over one control period and apply the stage
-        rules; after the last stage, settle and set :attr:`done`. Raises RunFailure."""
+        rules; after the last stage, settle and set :attr:`done`. `busy` (the planner's
+        :meth:`~mjcable.planners.base.Planner.busy`) suspends the stall rule, whose window then
+        starts again. Raises RunFailure."""
         if self.done:
             raise RuntimeError("the episode is over")
         target = self.commanded + np.asarray(change, float)
@@ -207,10 +209,12 @@ class Episode:
         how = None
         if error < tol:
             how = "tolerance"
-        elif self.stall.update(self.plant.time, error, self.commanded):
+        elif not busy and self.stall.update(self.plant.time, error, self.commanded):
             how = "stalled"
         elif self.plant.time - self.t_start >= self.config.stage_timeout_s:
             how = "timeout"
+        if busy:
+            self.stall.reset()
         if how is not None:
             self._end_stage(how)
 

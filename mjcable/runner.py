@@ -11,7 +11,7 @@ One run:
 4. A stage ends when the mean point error to its profile is below `stage_tol_mm` (the last
    stage: `final_tol_mm`), or when in the last `stall_window_s` the error has improved by less
    than `stall_fraction` while no pose coordinate made real net progress (the planner has done
-   what it can), or after `stage_timeout_s`.
+   what it can; not while the planner says it is busy), or after `stage_timeout_s`.
 5. Settle: hold the last poses for `settle_s`, then measure the final shape and the metrics.
 
 Every failure (a plant that diverges: non-finite points, or a point moving faster than
@@ -192,7 +192,7 @@ def run_task(
             seen = planner.perceive(sensor.observe(episode.shape))
             target = planner.plan(seen, episode.commanded, episode.profile)
             # The pose change, as an agent of mjcable.envs gives it: the same arithmetic.
-            episode.step(np.asarray(target, float) - episode.commanded)
+            episode.step(np.asarray(target, float) - episode.commanded, busy=planner.busy())
     except RUN_ERRORS as exc:
         episode.fail(describe_failure(exc))
     summary = episode.summary(config.planner, planner.diagnostics())

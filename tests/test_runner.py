@@ -121,3 +121,35 @@ def test_bad_configuration_is_a_config_error(task):
         run_task(task, RunConfig(model="no-such-model"))
     with pytest.raises(ConfigError, match="--planner"):
         run_task(task, RunConfig(model=QUASI_STATIC, planner="no-such-planner"))
+
+
+class BusyHolder(Planner):
+    """Holds the poses still; busy() for its first 300 control steps (3 s)."""
+
+    def __init__(self, context):
+        self.calls = 0
+
+    def reset(self, measured, poses):
+        self.calls = 0
+
+    def plan(self, measured, poses, profile):
+        self.calls += 1
+        return np.asarray(poses, float)
+
+    def busy(self):
+        return self.calls <= 300
+
+
+def test_a_busy_planner_suspends_the_stall_rule_but_not_the_timeout():
+    """A planner that holds still stalls after the 1 s window; one that says it is busy for
+    3 s stalls 1 s after that, and a stage timeout shorter than its busy time still ends it."""
+    task = load_task(TASKS / "bideform-tc1.toml")
+    holder = f"{__name__}:BusyHolder"
+    config = RunConfig(model=QUASI_STATIC, planner=holder, initial_settle_s=0.0, settle_s=0.0)
+    summary = run_task(task, config).summary
+    first = summary["stage_ends"][0]
+    assert first["end"] == "stalled"
+    assert 4.0 - 0.02 <= first["t"] <= 4.0 + 0.02, first  # 3 s busy, then the 1 s window
+    config.stage_timeout_s = 2.0
+    first = run_task(task, config).summary["stage_ends"][0]
+    assert first["end"] == "timeout" and abs(first["t"] - 2.0) < 0.02, first

@@ -9,6 +9,7 @@ The runner calls, in this order:
    (default: Algorithm 1 of the paper, :func:`mjcable.core.path.generate_path`, from the task's
    initial to its desired shape; a planner that plans its own path overrides it);
 3. :meth:`Planner.plan` every control period, with the current profile;
+   after each, :meth:`Planner.busy` (default False): True suspends the runner's stall rule;
 4. :meth:`Planner.diagnostics` at the end (plain data for result.json; default: nothing).
 """
 
@@ -44,6 +45,12 @@ class Planner:
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         """The next commanded poses (2, 3), each coordinate within eta * dt of `poses`."""
         raise NotImplementedError
+
+    def busy(self) -> bool:
+        """True while the planner runs a manoeuvre whose progress the tracked error does not
+        show within the runner's stall window (e.g. a dither that lets a cable on a table relax):
+        the runner's stall rule waits; its stage timeout does not. Default: False."""
+        return False
 
     def diagnostics(self) -> dict[str, Any]:
         """Plain-data figures for result.json (e.g. how often the planner re-synchronised)."""
