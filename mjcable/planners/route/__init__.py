@@ -67,10 +67,18 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
   turns back on itself while the runner is in its last stage can trip the runner's stall test
   (no progress of the poses or of the error for 1 s) and end the run early.
 
+Refinement (opt-in: `refine_iterations` > 0): where the last stage's closed loop has not
+bettered the measured error by 1 % for 50 control steps and it is above `refine_mm`, the
+grippers dither so that the cable relaxes to its equilibrium at their poses (on a table, friction
+holds it where the loop dragged it), then take Newton steps on the relaxed shapes
+(:mod:`~mjcable.planners.route.refine`); the planner is busy meanwhile
+(:meth:`~mjcable.planners.base.Planner.busy`), and holds the best relaxed poses afterwards.
+
 The modules: :mod:`~mjcable.planners.route.goal` (1), :mod:`~mjcable.planners.route.checks`
 (2, with :mod:`~mjcable.planners.route.follower`), :mod:`~mjcable.planners.route.search` (3),
 :mod:`~mjcable.planners.route.planner` (the options, 4) and
-:mod:`~mjcable.planners.route.execution` (execution).
+:mod:`~mjcable.planners.route.execution` (execution), :mod:`~mjcable.planners.route.refine`
+(refinement).
 """
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ import numpy as np
 
 from mjcable.cables.shape_model import EquilibriumNotFound
 from mjcable.planners.base import Planner
+from mjcable.planners.route.refine import RelaxedNewton
 
 #: While the measured shape is far from the model's, test where it settles on the model at most
 #: this often (control steps): one more equilibrium solve, not needed every step.
@@ -18,6 +19,9 @@ SETTLE_EVERY = 10
 #: On the path's last leg, this many control steps without a better measured error hand the
 #: cable to the closed loop.
 HANDOVER_STEPS = 20
+#: In the last stage's closed loop, this many control steps without a 1 % better measured error
+#: start the refinement (:mod:`mjcable.planners.route.refine`): half the runner's stall window.
+REFINE_STEPS = 50
 
 
 @dataclass
@@ -44,8 +48,20 @@ class Execution(Planner):
         filled[missing] = model.points[missing]
         return filled
 
+    def busy(self) -> bool:
+        """True while a refinement dithers or steps (its error does not fall within a window)."""
+        return self._refining is not None
+
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         poses = np.asarray(poses, float)
+        if self._refining is not None:
+            try:
+                return self._refining.send(measured)
+            except StopIteration as stop:
+                self._refining = None
+                self._held = stop.value[0]
+        if self._held is not None:  # refined: hold the best relaxed poses
+            return self._held.copy()
         if self._delegate or not self._stages:
             return self.inner.plan(measured, poses, profile)
         stage = self._stage_of(profile)
@@ -69,7 +85,36 @@ class Execution(Planner):
             self.inner.reset(measured, poses)
             self._closed_stage = closing
         self._track = None
+        if closing == last and self._closed_loop_stalled(measured):
+            return self._start_refinement(measured, poses)
         return self.inner.plan(measured, poses, target_profile)
+
+    def _closed_loop_stalled(self, measured: np.ndarray) -> bool:
+        """True once the last stage's closed loop has not bettered the measured error by 1 %
+        for `REFINE_STEPS` control steps while it is above `refine_mm` (and refinement is on
+        and has not run)."""
+        if self._refined or self.refine.iterations <= 0:
+            return False
+        error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
+        if error < 0.99 * self._best_closed:
+            self._best_closed, self._closed_steps = error, 0
+            return False
+        self._closed_steps += 1
+        return self._closed_steps >= REFINE_STEPS and error > self.refine_above
+
+    def _start_refinement(self, measured: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        self._refined = True
+        refiner = RelaxedNewton(
+            self.context,
+            self.model,
+            self.refine,
+            self.search.scale,
+            self._to_model,
+            np.random.default_rng(self._refine_seed),
+        )
+        self._refiner = refiner
+        self._refining = refiner.run(measured, poses, self._desired)
+        return next(self._refining)
 
     def _stage_of(self, profile: np.ndarray) -> int:
         for k, stage in enumerate(self._stages):

@@ -20,6 +20,7 @@ from mjcable.planners.equilibrium import EquilibriumPlanner
 from mjcable.planners.route.checks import EdgeChecker, Plan
 from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage
 from mjcable.planners.route.goal import goal_equilibrium
+from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
 from mjcable.planners.route.search import RouteSearch
 
 
@@ -54,6 +55,15 @@ class RoutePlanner(Execution):
       model's shape at the commanded poses is this close (mean) to the goal, or once the
       measured error has not improved for 20 control steps.
     - `final_options` (None): keyword options of the inner `equilibrium` planner.
+    - `refine_iterations` (0: off): Newton steps of the refinement on the relaxed cable
+      (:mod:`~mjcable.planners.route.refine`) where the last stage's closed loop stalls; off by
+      default: on the table at friction 0.3 it turned 3 of 8 stalled runs into successes and
+      made 2 others worse (README, "Friction").
+    - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
+      desired shape: below it a relaxation's own scatter (0.06-0.30 mm after a dither, measured
+      at friction 0.3) is as large as what it could gain.
+    - `dither_mm` (5.0) and `dither_rad` (0.02): the dither's amplitude per translation and
+      angle; its period is the shortest the velocity bounds allow.
     """
 
     def __init__(
@@ -78,6 +88,10 @@ class RoutePlanner(Execution):
         approach_s: float = 1.0,
         handover_mm: float = 1.0,
         final_options: Mapping[str, Any] | None = None,
+        refine_mm: float = 0.5,
+        refine_iterations: int = 0,
+        dither_mm: float = 5.0,
+        dither_rad: float = 0.02,
     ):
         _check_options(
             min_mode=min_mode,
@@ -98,6 +112,10 @@ class RoutePlanner(Execution):
             approach_s=approach_s,
             handover_mm=handover_mm,
             final_options=final_options,
+            refine_mm=refine_mm,
+            refine_iterations=refine_iterations,
+            dither_mm=dither_mm,
+            dither_rad=dither_rad,
         )
         self.context = context
         self.model = ElasticaModel(context.n, context.l_s)
@@ -131,6 +149,16 @@ class RoutePlanner(Execution):
             max_plan_s=max_plan_s,
             seed=int(seed),
         )
+        self.refine = RefineSettings(
+            amplitude_m=dither_mm * 1e-3,
+            amplitude_rad=dither_rad,
+            iterations=int(refine_iterations),
+            radius=0.05,
+            max_chord=max_chord * self.length,
+            max_stretch=max_stretch * self.length,
+        )
+        self.refine_above = refine_mm * 1e-3
+        self._refine_seed = int(seed)
         self._reset_state()
 
     # ------------------------------------------------------------------------------------------
@@ -153,6 +181,11 @@ class RoutePlanner(Execution):
         self._goal_eq: Equilibrium | None = None
         self._desired: np.ndarray | None = None
         self._lam = 0.5 * self.context.l_s
+        self._refining = None  # the refinement's generator while it runs
+        self._refiner: RelaxedNewton | None = None
+        self._refined = False  # it has run (once per run)
+        self._held: np.ndarray | None = None  # its best poses, held once it has ended
+        self._best_closed, self._closed_steps = math.inf, 0  # the last stage's closed loop
         self._diag: dict[str, Any] = {
             "route_plan_time_s": 0.0,
             "route_method": None,
@@ -178,6 +211,9 @@ class RoutePlanner(Execution):
 
     def diagnostics(self) -> dict[str, Any]:
         self._diag["route_edges_checked"] = self.checks.edges_checked
+        self._diag["route_refined_mm"] = (
+            [round(e, 4) for e in self._refiner.errors_mm] if self._refiner else []
+        )
         return {**self._diag, **self.inner.diagnostics()}
 
     # ------------------------------------------------------------------------------------------
@@ -287,6 +323,10 @@ def _check_options(
     approach_s: Any,
     handover_mm: Any,
     final_options: Any,
+    refine_mm: Any,
+    refine_iterations: Any,
+    dither_mm: Any,
+    dither_rad: Any,
 ) -> None:
     """ConfigError for the first option out of its range."""
     _check("min_mode", min_mode, lower=0.0, strict=False)
@@ -303,6 +343,9 @@ def _check_options(
         ("replan_mm", replan_mm),
         ("approach_s", approach_s),
         ("handover_mm", handover_mm),
+        ("refine_mm", refine_mm),
+        ("dither_mm", dither_mm),
+        ("dither_rad", dither_rad),
     ):
         _check(name, value, lower=0.0)
     for name, value in (
@@ -310,6 +353,7 @@ def _check_options(
         ("shortcuts", shortcuts),
         ("seed", seed),
         ("max_replans", max_replans),
+        ("refine_iterations", refine_iterations),
     ):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
             raise ConfigError(f"planner option {name}: expected a whole number >= 0, got {value!r}")

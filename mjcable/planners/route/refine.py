@@ -1,0 +1,202 @@
+"""The route planner's last resort where its closed loop stalls: Newton steps on the *relaxed*
+cable (see :mod:`mjcable.planners.route`, "Refinement").
+
+On a table with friction the closed loop drags the cable: the shape it measures lags behind the
+cable's equilibrium at the commanded poses, the loop stalls 1-2 mm from the goal and the shape
+still changes once the grippers stop (seen on the default MuJoCo chain at friction 0.3: 1.27 mm
+at the stall, 1.76 mm after the runner's 1 s settle). A small dither of the grippers about fixed
+poses lets the cable slide to its equilibrium there (measured: from 0.96-1.0 mm to 0.19-0.30 mm
+of the frictionless chain's shape after four decaying cycles, 0.06 mm after eight), and the
+relaxed shape is what the model predicts: a function of the poses again, not of the way there.
+
+:class:`RelaxedNewton` alternates: dither about the poses and measure the relaxed shape; a
+Gauss-Newton step on the model's Jacobian, Broyden-updated from the relaxed shapes measured so
+far, inside a trust region that grows after a step that lowered the relaxed error and shrinks
+after one that did not; move there at the step bound. It ends at the best relaxed poses. On a
+frictionless plant where the loop has converged the first step is its own fixed point, close to
+zero, and it ends at once.
+
+It is a generator: each ``send(measured)`` returns the next commanded poses (the model frame is
+the caller's); it ends with the best poses and their relaxed error as StopIteration's value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
+from mjcable.planners import PlannerContext
+
+#: Dither cycles per relaxation; their amplitude falls linearly to zero.
+RELAX_CYCLES = 6
+#: Held still after a dither before the shape is read, s.
+RELAX_HOLD_S = 0.5
+#: Peak dither speed, as a fraction of the velocity bound.
+DITHER_SPEED = 0.9
+
+
+@dataclass(frozen=True)
+class RefineSettings:
+    amplitude_m: float  # dither amplitude of each translation, m
+    amplitude_rad: float  # of each angle, rad
+    iterations: int  # Newton steps at most
+    radius: float  # first trust radius, scaled pose units (1 rad, or L/2 of translation)
+    max_chord: float  # largest end distance while dithering, m
+    max_stretch: float  # largest predicted pull beyond the length while dithering, m
+
+
+Poses = np.ndarray
+Manoeuvre = Generator[Poses, np.ndarray, tuple[Poses, float]]
+
+
+class RelaxedNewton:
+    """One refinement from `poses` toward `desired`; drive it with :meth:`run`."""
+
+    def __init__(
+        self,
+        context: PlannerContext,
+        model: ElasticaModel,
+        settings: RefineSettings,
+        scale: np.ndarray,
+        to_model: Callable[[Poses], Poses],
+        rng: np.random.Generator,
+    ):
+        self.context, self.model, self.settings = context, model, settings
+        self.free = np.asarray(context.dof, bool).ravel()
+        self.scale = np.asarray(scale, float)[self.free]
+        self.to_model = to_model
+        self.rng = rng
+        self.bound = context.step_bound
+        self.errors_mm: list[float] = []  # relaxed mean error after each relaxation
+
+    def _error(self, measured: np.ndarray, desired: np.ndarray) -> float:
+        return float(np.linalg.norm(measured - desired, axis=1).mean())
+
+    def run(self, measured: np.ndarray, poses: Poses, desired: np.ndarray) -> Manoeuvre:
+        s = self.settings
+        g = np.array(poses, float)
+        measured = yield from self._relax(g, measured)
+        error = self._error(measured, desired)
+        self.errors_mm.append(error * 1e3)
+        try:
+            eq = self.model.solve_from_points(self.to_model(g), measured)
+        except EquilibriumNotFound:
+            return g, error
+        jac = self.model.jacobian(eq)[:, self.free]
+        best_g, best_error = g.copy(), error
+        radius = s.radius
+        for _ in range(s.iterations):
+            residual = (measured - desired).ravel()
+            dx = np.linalg.lstsq(jac, -residual, rcond=1e-8)[0]
+            size = float(np.abs(dx * self.scale).max())
+            if size < 1e-4:  # the model's own fixed point: nothing left to correct
+                break
+            if size > radius:
+                dx *= radius / size
+            target = self._slack_target(g, dx, eq)
+            if target is None:
+                break
+            measured_new = yield from self._move(g, target, measured)
+            measured_new = yield from self._relax(target, measured_new)
+            error_new = self._error(measured_new, desired)
+            self.errors_mm.append(error_new * 1e3)
+            # Broyden's update along the step, from two relaxed shapes.
+            change = (measured_new - measured).ravel()
+            jac += np.outer(change - jac @ dx, dx) / float(dx @ dx)
+            radius = min(2.0 * radius, 4.0 * s.radius) if error_new < error else 0.5 * radius
+            if error_new < best_error:
+                best_g, best_error = target.copy(), error_new
+            g, measured, error = target, measured_new, error_new
+            try:  # the model's state at the new poses, for the next slack checks
+                eq = self.model.solve_from_points(self.to_model(g), measured)
+            except EquilibriumNotFound:
+                pass
+        if not np.array_equal(g, best_g):
+            measured = yield from self._move(g, best_g, measured)
+            measured = yield from self._relax(best_g, measured)
+            best_error = self._error(measured, desired)
+            self.errors_mm.append(best_error * 1e3)
+        return best_g, best_error
+
+    # ------------------------------------------------------------------------------------------
+    def _move(self, start: Poses, target: Poses, measured: np.ndarray):
+        """Straight from `start` to `target`, every coordinate at most its step bound."""
+        change = target - start
+        moving = self.bound > 0
+        steps = int(np.ceil(float(np.max(np.abs(change[moving]) / self.bound[moving]))))
+        for k in range(1, steps + 1):
+            measured = yield start + change * (k / steps)
+        return measured
+
+    def _relax(self, base: Poses, measured: np.ndarray):
+        """Dither about `base`, one random direction per cycle, the amplitude falling to zero;
+        hold; the measured shape. An amplitude that would pull the cable taut (end distance
+        past `max_chord`, or the model's equilibrium pulled past `max_stretch`) is halved, up
+        to four times, else that cycle is skipped."""
+        s = self.settings
+        dof = np.asarray(self.context.dof, bool)
+        amplitude = np.where(dof, [[s.amplitude_m, s.amplitude_m, s.amplitude_rad]] * 2, 0.0)
+        eta = np.asarray(self.context.eta, float).reshape(2, 3)
+        period = float(np.max(2.0 * np.pi * amplitude[dof] / (DITHER_SPEED * eta[dof])))
+        steps = max(2, int(np.ceil(period / self.context.dt)))
+        try:
+            eq = self.model.solve_from_points(self.to_model(base), measured)
+        except EquilibriumNotFound:
+            eq = None
+        for cycle in range(RELAX_CYCLES):
+            direction = self.rng.uniform(-1.0, 1.0, (2, 3))
+            offset = amplitude * direction * (1.0 - cycle / RELAX_CYCLES)
+            offset = self._slack_offset(base, offset, eq)
+            if offset is None:
+                continue
+            for k in range(1, steps + 1):
+                measured = yield base + offset * np.sin(2.0 * np.pi * k / steps)
+        for _ in range(max(1, round(RELAX_HOLD_S / self.context.dt))):
+            measured = yield base.copy()
+        return measured
+
+    def _slack_target(self, g: Poses, dx: np.ndarray, eq) -> Poses | None:
+        """`g` moved by `dx`, halved (up to four times) until the model's cable there stays
+        slack: end distance within `max_chord` (or no larger than now) and pulled no more than
+        `max_stretch`; None if it never does."""
+        s = self.settings
+        chord_now = float(np.linalg.norm(g[1, :2] - g[0, :2]))
+        for _ in range(5):
+            target = g.copy()
+            target.ravel()[self.free] += dx
+            chord = float(np.linalg.norm(target[1, :2] - target[0, :2]))
+            if chord <= max(s.max_chord, chord_now):
+                try:
+                    moved = self.model.continue_to(eq, self.to_model(target))
+                    if self.model.stretch(moved) <= s.max_stretch:
+                        return target
+                except EquilibriumNotFound:
+                    pass
+            dx = 0.5 * dx
+        return None
+
+    def _slack_offset(self, base: Poses, offset: Poses, eq) -> Poses | None:
+        s = self.settings
+        for _ in range(5):
+            ok = True
+            for sign in (1.0, -1.0):
+                poses = base + sign * offset
+                if np.linalg.norm(poses[1, :2] - poses[0, :2]) > s.max_chord:
+                    ok = False
+                    break
+                if eq is not None:
+                    try:
+                        moved = self.model.continue_to(eq, self.to_model(poses))
+                    except EquilibriumNotFound:
+                        ok = False
+                        break
+                    if self.model.stretch(moved) > s.max_stretch:
+                        ok = False
+                        break
+            if ok:
+                return offset
+            offset = 0.5 * offset
+        return None

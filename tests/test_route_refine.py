@@ -1,0 +1,81 @@
+"""The route planner's refinement on the relaxed cable (mjcable.planners.route.refine), driven
+against the planner's own model as the plant (a cable with no friction: relaxed at once)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import task_dict
+
+from mjcable.cables.shape_model import ElasticaModel
+from mjcable.core.task import task_from_dict
+from mjcable.errors import ConfigError
+from mjcable.planners import PlannerContext, make_planner
+from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
+
+N, L = 10, 0.6
+
+
+def _drive(refiner, model, eq, desired, bound):
+    """Run the refinement with `model` as the plant; every commanded pose within `bound` of
+    the last. Returns (best poses, best error, the plant's equilibrium at the end)."""
+    manoeuvre = refiner.run(eq.points, eq.poses, desired)
+    last = eq.poses
+    poses = next(manoeuvre)
+    while True:
+        assert np.all(np.abs(poses - last) <= bound * (1 + 1e-9) + 1e-15)
+        eq, last = model.continue_to(eq, poses), poses
+        try:
+            poses = manoeuvre.send(eq.points)
+        except StopIteration as stop:
+            return stop.value[0], stop.value[1], eq
+
+
+@pytest.mark.parametrize("refine_from", ["off the goal", "at the goal"])
+def test_refinement_steps_to_the_desired_shape_on_an_exact_plant(refine_from):
+    """The desired shape is the model's equilibrium at known poses; from poses 20 mm and
+    0.1 rad away the refinement (no dither needed: no friction) ends at those poses' shape, and
+    started there it stays (its step is its own fixed point)."""
+    model = ElasticaModel(N, L / (N - 1))
+    goal_poses = np.array([[0.0, 0.0, 0.4], [0.5, 0.05, -0.3]])
+    goal = model.solve(goal_poses, np.linspace(0.4, -0.3, N - 1))
+    start_poses = goal_poses + (
+        np.array([[0, 0, 0.1], [-0.02, 0.01, -0.1]]) if refine_from == "off the goal" else 0.0
+    )
+    eq = model.continue_to(goal, start_poses)
+    context = PlannerContext(n=N, l_s=L / (N - 1), dof=np.ones((2, 3), bool))
+    settings = RefineSettings(
+        amplitude_m=0.005,
+        amplitude_rad=0.02,
+        iterations=4,
+        radius=0.05,
+        max_chord=0.99 * L,
+        max_stretch=5e-6 * L,
+    )
+    scale = np.tile([2 / L, 2 / L, 1.0], 2)
+    refiner = RelaxedNewton(context, model, settings, scale, lambda g: g, np.random.default_rng(0))
+    best, error, plant = _drive(refiner, model, eq, goal.points, context.step_bound)
+    start_error = float(np.linalg.norm(eq.points - goal.points, axis=1).mean())
+    assert np.allclose(plant.poses, best)  # it ends at the poses it reports
+    assert error == pytest.approx(np.linalg.norm(plant.points - goal.points, axis=1).mean())
+    if refine_from == "off the goal":
+        assert start_error > 5e-3
+        assert error < 1e-5 and np.abs(best - goal_poses).max() < 1e-3
+    else:
+        assert error < 1e-9 and len(refiner.errors_mm) == 1  # one relaxation, no step
+
+
+@pytest.mark.parametrize(
+    "option, value",
+    [
+        ("refine_iterations", -1),
+        ("refine_iterations", 1.5),
+        ("refine_mm", 0.0),
+        ("dither_mm", -5.0),
+        ("dither_rad", float("nan")),
+    ],
+)
+def test_bad_refinement_options_name_the_option(option, value):
+    context = PlannerContext.from_task(task_from_dict(task_dict(), "<t>"))
+    with pytest.raises(ConfigError, match=option):
+        make_planner("route", context, **{option: value})
