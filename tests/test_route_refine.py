@@ -51,6 +51,7 @@ def test_refinement_steps_to_the_desired_shape_on_an_exact_plant(refine_from):
         radius=0.05,
         max_chord=0.99 * L,
         max_stretch=5e-6 * L,
+        budget_steps=10**6,
     )
     scale = np.tile([2 / L, 2 / L, 1.0], 2)
     refiner = RelaxedNewton(context, model, settings, scale, lambda g: g, np.random.default_rng(0))

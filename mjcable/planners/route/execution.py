@@ -19,9 +19,10 @@ SETTLE_EVERY = 10
 #: On the path's last leg, this many control steps without a better measured error hand the
 #: cable to the closed loop.
 HANDOVER_STEPS = 20
-#: In the last stage's closed loop, this many control steps without a 1 % better measured error
-#: start the refinement (:mod:`mjcable.planners.route.refine`): half the runner's stall window.
-REFINE_STEPS = 50
+#: In the last stage, this many control steps without a 1 % better measured error start the
+#: refinement (:mod:`mjcable.planners.route.refine`): well inside the runner's 1 s stall window,
+#: which a cable that slips back after its best (seen: 1.02 -> 1.27 mm in 0.26 s) trips early.
+REFINE_STEPS = 20
 
 
 @dataclass
@@ -62,6 +63,8 @@ class Execution(Planner):
                 self._held = stop.value[0]
         if self._held is not None:  # refined: hold the best relaxed poses
             return self._held.copy()
+        if self._final_stalled(measured, profile):
+            return self._start_refinement(measured, poses)
         if self._delegate or not self._stages:
             return self.inner.plan(measured, poses, profile)
         stage = self._stage_of(profile)
@@ -85,16 +88,18 @@ class Execution(Planner):
             self.inner.reset(measured, poses)
             self._closed_stage = closing
         self._track = None
-        if closing == last and self._closed_loop_stalled(measured):
-            return self._start_refinement(measured, poses)
         return self.inner.plan(measured, poses, target_profile)
 
-    def _closed_loop_stalled(self, measured: np.ndarray) -> bool:
-        """True once the last stage's closed loop has not bettered the measured error by 1 %
-        for `REFINE_STEPS` control steps while it is above `refine_mm` (and refinement is on
-        and has not run)."""
-        if self._refined or self.refine.iterations <= 0:
+    def _final_stalled(self, measured: np.ndarray, profile: np.ndarray) -> bool:
+        """True once, in the runner's last stage (the desired shape) and on the path's last leg
+        or after it, the measured error has not bettered by 1 % for `REFINE_STEPS` control steps
+        while it is above `refine_mm` (and refinement is on and has not run)."""
+        if self._refined or self.refine.iterations <= 0 or self._desired is None:
             return False
+        if not (profile is self._desired or np.array_equal(profile, self._desired)):
+            return False
+        if self._stages and not self._delegate and self._cursor < len(self._internal) - 1:
+            return False  # still on the way (a replanned path may turn back)
         error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
         if error < 0.99 * self._best_closed:
             self._best_closed, self._closed_steps = error, 0

@@ -62,8 +62,10 @@ class RoutePlanner(Execution):
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.06-0.30 mm after a dither, measured
       at friction 0.3) is as large as what it could gain.
-    - `dither_mm` (5.0) and `dither_rad` (0.02): the dither's amplitude per translation and
+    - `dither_mm` (5.0) and `dither_rad` (0.01): the dither's amplitude per translation and
       angle; its period is the shortest the velocity bounds allow.
+    - `refine_s` (40.0): simulated time after which the refinement starts no more steps (the
+      runner's final stage times out after 60 s by default).
     """
 
     def __init__(
@@ -91,7 +93,8 @@ class RoutePlanner(Execution):
         refine_mm: float = 0.5,
         refine_iterations: int = 0,
         dither_mm: float = 5.0,
-        dither_rad: float = 0.02,
+        dither_rad: float = 0.01,
+        refine_s: float = 40.0,
     ):
         _check_options(
             min_mode=min_mode,
@@ -116,6 +119,7 @@ class RoutePlanner(Execution):
             refine_iterations=refine_iterations,
             dither_mm=dither_mm,
             dither_rad=dither_rad,
+            refine_s=refine_s,
         )
         self.context = context
         self.model = ElasticaModel(context.n, context.l_s)
@@ -156,6 +160,7 @@ class RoutePlanner(Execution):
             radius=0.05,
             max_chord=max_chord * self.length,
             max_stretch=max_stretch * self.length,
+            budget_steps=int(round(refine_s / context.dt)),
         )
         self.refine_above = refine_mm * 1e-3
         self._refine_seed = int(seed)
@@ -327,6 +332,7 @@ def _check_options(
     refine_iterations: Any,
     dither_mm: Any,
     dither_rad: Any,
+    refine_s: Any,
 ) -> None:
     """ConfigError for the first option out of its range."""
     _check("min_mode", min_mode, lower=0.0, strict=False)
@@ -346,6 +352,7 @@ def _check_options(
         ("refine_mm", refine_mm),
         ("dither_mm", dither_mm),
         ("dither_rad", dither_rad),
+        ("refine_s", refine_s),
     ):
         _check(name, value, lower=0.0)
     for name, value in (

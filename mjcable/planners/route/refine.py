@@ -11,8 +11,10 @@ relaxed shape is what the model predicts: a function of the poses again, not of 
 
 :class:`RelaxedNewton` alternates: dither about the poses and measure the relaxed shape; a
 Gauss-Newton step on the model's Jacobian, Broyden-updated from the relaxed shapes measured so
-far, inside a trust region that grows after a step that lowered the relaxed error and shrinks
-after one that did not; move there at the step bound. It ends at the best relaxed poses. On a
+far, inside a trust region; move there at the step bound and relax. A step that lowered the
+relaxed error is kept and the region grows; otherwise the grippers go back, the cable is relaxed
+there again and the region shrinks. It ends at the best relaxed poses, within a budget of
+control steps (the runner ends a stage after its timeout, busy or not). On a
 frictionless plant where the loop has converged the first step is its own fixed point, close to
 zero, and it ends at once.
 
@@ -46,6 +48,7 @@ class RefineSettings:
     radius: float  # first trust radius, scaled pose units (1 rad, or L/2 of translation)
     max_chord: float  # largest end distance while dithering, m
     max_stretch: float  # largest predicted pull beyond the length while dithering, m
+    budget_steps: int  # no Newton step is started that could end past this many control steps
 
 
 Poses = np.ndarray
@@ -71,14 +74,17 @@ class RelaxedNewton:
         self.rng = rng
         self.bound = context.step_bound
         self.errors_mm: list[float] = []  # relaxed mean error after each relaxation
+        self._steps = 0  # control steps so far
 
     def _error(self, measured: np.ndarray, desired: np.ndarray) -> float:
         return float(np.linalg.norm(measured - desired, axis=1).mean())
 
     def run(self, measured: np.ndarray, poses: Poses, desired: np.ndarray) -> Manoeuvre:
         s = self.settings
+        self._steps = 0
         g = np.array(poses, float)
         measured = yield from self._relax(g, measured)
+        relax_cost = self._steps  # control steps of one relaxation
         error = self._error(measured, desired)
         self.errors_mm.append(error * 1e3)
         try:
@@ -86,9 +92,11 @@ class RelaxedNewton:
         except EquilibriumNotFound:
             return g, error
         jac = self.model.jacobian(eq)[:, self.free]
-        best_g, best_error = g.copy(), error
         radius = s.radius
         for _ in range(s.iterations):
+            # A step costs a move and a relaxation (a refused one a second of each).
+            if self._steps + 2 * relax_cost > s.budget_steps:
+                break
             residual = (measured - desired).ravel()
             dx = np.linalg.lstsq(jac, -residual, rcond=1e-8)[0]
             size = float(np.abs(dx * self.scale).max())
@@ -99,27 +107,28 @@ class RelaxedNewton:
             target = self._slack_target(g, dx, eq)
             if target is None:
                 break
-            measured_new = yield from self._move(g, target, measured)
-            measured_new = yield from self._relax(target, measured_new)
-            error_new = self._error(measured_new, desired)
-            self.errors_mm.append(error_new * 1e3)
+            dx = (target - g).ravel()[self.free]
+            trial = yield from self._move(g, target, measured)
+            trial = yield from self._relax(target, trial)
+            trial_error = self._error(trial, desired)
+            self.errors_mm.append(trial_error * 1e3)
             # Broyden's update along the step, from two relaxed shapes.
-            change = (measured_new - measured).ravel()
+            change = (trial - measured).ravel()
             jac += np.outer(change - jac @ dx, dx) / float(dx @ dx)
-            radius = min(2.0 * radius, 4.0 * s.radius) if error_new < error else 0.5 * radius
-            if error_new < best_error:
-                best_g, best_error = target.copy(), error_new
-            g, measured, error = target, measured_new, error_new
-            try:  # the model's state at the new poses, for the next slack checks
-                eq = self.model.solve_from_points(self.to_model(g), measured)
-            except EquilibriumNotFound:
-                pass
-        if not np.array_equal(g, best_g):
-            measured = yield from self._move(g, best_g, measured)
-            measured = yield from self._relax(best_g, measured)
-            best_error = self._error(measured, desired)
-            self.errors_mm.append(best_error * 1e3)
-        return best_g, best_error
+            if trial_error < error:  # accepted: the trust region grows
+                g, measured, error = target, trial, trial_error
+                radius = min(2.0 * radius, 4.0 * s.radius)
+                try:  # the model's state at the new poses, for the next slack checks
+                    eq = self.model.solve_from_points(self.to_model(g), measured)
+                except EquilibriumNotFound:
+                    pass
+            else:  # refused: back to the best poses, relaxed again, in a smaller region
+                radius *= 0.5
+                back = yield from self._move(target, g, trial)
+                measured = yield from self._relax(g, back)
+                error = self._error(measured, desired)
+                self.errors_mm.append(error * 1e3)
+        return g, error
 
     # ------------------------------------------------------------------------------------------
     def _move(self, start: Poses, target: Poses, measured: np.ndarray):
@@ -128,6 +137,7 @@ class RelaxedNewton:
         moving = self.bound > 0
         steps = int(np.ceil(float(np.max(np.abs(change[moving]) / self.bound[moving]))))
         for k in range(1, steps + 1):
+            self._steps += 1
             measured = yield start + change * (k / steps)
         return measured
 
@@ -153,8 +163,10 @@ class RelaxedNewton:
             if offset is None:
                 continue
             for k in range(1, steps + 1):
+                self._steps += 1
                 measured = yield base + offset * np.sin(2.0 * np.pi * k / steps)
         for _ in range(max(1, round(RELAX_HOLD_S / self.context.dt))):
+            self._steps += 1
             measured = yield base.copy()
         return measured
 
