@@ -58,3 +58,34 @@ def test_a_batch_refuses_a_flag_none_of_its_models_takes(tmp_path):
         ["compare", "--models", "mujoco,mujoco-flex", "--solver", "cg", "--out", str(tmp_path)]
     )
     assert rc == 2 and "--solver: none of these models has the option 'solver'" in err
+
+
+@pytest.mark.parametrize(
+    "planner, option, message",
+    [
+        ("route", "foo=1", "--planner-option foo: the route planner has no such option"),
+        ("route", "refine_iterations=-1", "planner option refine_iterations: expected a whole"),
+        ("equilibrium", "refine_iterations=2", "the equilibrium planner has no such option"),
+        ("route", "context=1", "--planner-option context: the route planner has no such option"),
+    ],
+)
+def test_a_bad_planner_option_is_one_line_naming_it(tmp_path, planner, option, message):
+    argv = ["run", TASK, "--planner", planner, "--planner-option", option]
+    rc, err = _main([*argv, "--out", str(tmp_path / "out"), "--quiet"])
+    assert rc == 2 and message in err and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_planner_option_reaches_the_planner(tmp_path):
+    """gain=0.05 (the far gain's default) makes `equilibrium` correct 5 % per step from the start:
+    the run records the option and ends differently from the default."""
+    import json
+
+    results = {}
+    for name, extra in (("default", []), ("gain", ["--planner-option", "gain=0.05"])):
+        argv = ["run", TASK, "--planner", "equilibrium", "--out", str(tmp_path / name), "--quiet"]
+        assert _main([*argv, *extra])[0] == 0
+        results[name] = json.loads((tmp_path / name / "result.json").read_text())
+    assert results["gain"]["config"]["planner_options"] == {"gain": 0.05}
+    assert results["default"]["config"]["planner_options"] == {}
+    assert results["gain"]["sim_time_s"] != results["default"]["sim_time_s"]

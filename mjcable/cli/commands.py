@@ -71,15 +71,19 @@ def _config_overrides(args) -> dict[str, Any]:
         "max_sim_s": args.max_sim_time,
         "max_wall_s": args.max_wall_time,
         "plant_options": plant_options,
+        "planner_options": dict(args.planner_option),
         "perception": Perception(
             getattr(args, "noise_mm", 0.0), getattr(args, "occluded", 0), args.perception_seed
         ),
     }
 
 
-def _check_plugins(models: list[str], planners: list[str]) -> None:
-    """Import every named plant and planner class before anything runs (one line if bad)."""
-    from mjcable.planners import PLANNERS
+def _check_plugins(
+    models: list[str], planners: list[str], planner_options: dict[str, Any] | None = None
+) -> None:
+    """Import every named plant and planner class, and build each planner with
+    `planner_options`, before anything runs (one line if bad)."""
+    from mjcable.planners import PLANNERS, check_planner_options
     from mjcable.planners.base import Planner
     from mjcable.plants import PLANTS
     from mjcable.plugins import resolve
@@ -88,6 +92,7 @@ def _check_plugins(models: list[str], planners: list[str]) -> None:
         resolve(name, PLANTS, "mjcable.plants", "--model")
     for name in planners:
         resolve(name, PLANNERS, "mjcable.planners", "--planner", Planner)
+        check_planner_options(name, planner_options or {})
 
 
 def cmd_run(args) -> int:
@@ -100,7 +105,7 @@ def cmd_run(args) -> int:
     if args.mismatch:
         task = task.with_mismatch(_mismatch(args))
     overrides = _config_overrides(args)
-    _check_plugins([args.model], [args.planner])
+    _check_plugins([args.model], [args.planner], overrides["planner_options"])
     check_options_for_plants([args.model], overrides["plant_options"])
     config = RunConfig(model=args.model, planner=args.planner, **overrides)
     check_config(config, task)
@@ -182,7 +187,7 @@ def _jobs(args, models: list[str]) -> list:
             )
         seen[task.name], folders[folder] = path, path
     overrides = _config_overrides(args)
-    _check_plugins(models, args.planners)
+    _check_plugins(models, args.planners, overrides["planner_options"])
     check_options_for_plants(models, overrides["plant_options"])
     per_model = {}
     for model in models:
@@ -277,7 +282,7 @@ def cmd_benchmark(args) -> int:
     elif args.mismatch_seeds != [0]:
         raise ConfigError("--mismatch-seeds: only with --mismatch-scatter")
     overrides = _config_overrides(args)
-    _check_plugins(args.models, args.planners)
+    _check_plugins(args.models, args.planners, overrides["planner_options"])
     check_options_for_plants(args.models, overrides["plant_options"])
     RunConfig(**overrides).validate()
     for model in args.models:  # each plant's resources, before anything runs

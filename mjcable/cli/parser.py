@@ -296,6 +296,15 @@ def add_run_options(
         metavar="KEY=VALUE",
         help="extra keyword for the plant (repeatable)",
     )
+    p.add_argument(
+        "--planner-option",
+        type=key_value,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keyword option of the planner (repeatable; every planner named must take it), "
+        "e.g. refine_iterations=4 for route",
+    )
     if perception:
         p.add_argument(
             "--noise-mm",

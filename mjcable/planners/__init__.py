@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from mjcable.core.task import Task
+from mjcable.errors import ConfigError
 from mjcable.planners.base import Planner
 
 PLANNERS: dict[str, str] = {
@@ -82,6 +83,27 @@ def make_planner(name: str, context: PlannerContext, **options: Any) -> Planner:
 
     cls = resolve(name, PLANNERS, "mjcable.planners", "--planner", Planner)
     return cls(context, **options)
+
+
+def check_planner_options(name: str, options: dict[str, Any]) -> None:
+    """ConfigError unless the planner `name` takes every key of `options` and accepts its
+    value (it is built once on a small context: its own checks name the option)."""
+    import inspect
+
+    from mjcable.plugins import resolve
+
+    cls = resolve(name, PLANNERS, "mjcable.planners", "--planner", Planner)
+    parameters = inspect.signature(cls.__init__).parameters
+    takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
+    for key in options:
+        if not takes_any and (key not in parameters or key in ("self", "context")):
+            raise ConfigError(f"--planner-option {key}: the {name} planner has no such option")
+    if options:
+        context = PlannerContext(n=10, l_s=0.05, dof=np.ones((2, 3), bool))
+        try:
+            cls(context, **options)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"--planner-option: the {name} planner refused them: {exc}") from None
 
 
 _box_lsq = None  # mjcable.planners.boxls.box_lsq, once bounded_step has run
