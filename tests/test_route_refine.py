@@ -49,12 +49,12 @@ def test_refinement_steps_to_the_desired_shape_on_an_exact_plant(refine_from):
         amplitude_rad=0.02,
         iterations=4,
         radius=0.05,
-        max_chord=0.99 * L,
-        max_stretch=5e-6 * L,
         budget_steps=10**6,
     )
     scale = np.tile([2 / L, 2 / L, 1.0], 2)
-    refiner = RelaxedNewton(context, model, settings, scale, lambda g: g, np.random.default_rng(0))
+    refiner = RelaxedNewton(
+        context, model, settings, scale, lambda g: g, np.random.default_rng(0), lambda eq, g: True
+    )
     best, error, plant = _drive(refiner, model, eq, goal.points, context.step_bound)
     start_error = float(np.linalg.norm(eq.points - goal.points, axis=1).mean())
     assert np.allclose(plant.poses, best)  # it ends at the poses it reports

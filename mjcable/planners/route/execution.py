@@ -19,9 +19,10 @@ SETTLE_EVERY = 10
 #: On the path's last leg, this many control steps without a better measured error hand the
 #: cable to the closed loop.
 HANDOVER_STEPS = 20
-#: In the last stage, this many control steps without a 1 % better measured error start the
-#: refinement (:mod:`mjcable.planners.route.refine`): well inside the runner's 1 s stall window,
-#: which a cable that slips back after its best (seen: 1.02 -> 1.27 mm in 0.26 s) trips early.
+#: In the last stage's closed loop, this many control steps without a 1 % better measured error
+#: start the refinement (:mod:`mjcable.planners.route.refine`): well inside the runner's 1 s
+#: stall window, which a cable that slips back after its best (seen: 1.02 -> 1.27 mm in 0.26 s)
+#: trips early.
 REFINE_STEPS = 20
 
 
@@ -91,15 +92,15 @@ class Execution(Planner):
         return self.inner.plan(measured, poses, target_profile)
 
     def _final_stalled(self, measured: np.ndarray, profile: np.ndarray) -> bool:
-        """True once, in the runner's last stage (the desired shape) and on the path's last leg
-        or after it, the measured error has not bettered by 1 % for `REFINE_STEPS` control steps
+        """True once, in the runner's last stage (the desired shape) and after the closed loop
+        has taken over, the measured error has not bettered by 1 % for `REFINE_STEPS` control steps
         while it is above `refine_mm` (and refinement is on and has not run)."""
         if self._refined or self.refine.iterations <= 0 or self._desired is None:
             return False
         if not (profile is self._desired or np.array_equal(profile, self._desired)):
             return False
-        if self._stages and not self._delegate and self._cursor < len(self._internal) - 1:
-            return False  # still on the way (a replanned path may turn back)
+        if self._stages and not self._delegate and self._cursor <= len(self._internal) - 1:
+            return False  # still on the way: the closed loop has not taken over
         error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
         if error < 0.99 * self._best_closed:
             self._best_closed, self._closed_steps = error, 0
@@ -116,6 +117,7 @@ class Execution(Planner):
             self.search.scale,
             self._to_model,
             np.random.default_rng(self._refine_seed),
+            self._move_allowed,
         )
         self._refiner = refiner
         self._refining = refiner.run(measured, poses, self._desired)
@@ -167,6 +169,11 @@ class Execution(Planner):
             return False
         gap = np.linalg.norm(self._track.points - self._goal_eq.points, axis=1).mean()
         return float(gap) < self.handover
+
+    def _move_allowed(self, eq, target: np.ndarray) -> bool:
+        """May the model's cable go from `eq` to the model poses `target`: the path's edge
+        checks (no snap, no fold, slack, in the workspace), limits relaxed to `eq`'s own."""
+        return self.checks.edge(eq, target, self.checks.limits(eq, eq), fine=False)[1] is None
 
     def _left_branch(self, measured: np.ndarray, poses: np.ndarray) -> bool:
         """Follow the model along the commanded poses; True when the measured cable is on

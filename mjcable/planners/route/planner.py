@@ -158,8 +158,6 @@ class RoutePlanner(Execution):
             amplitude_rad=dither_rad,
             iterations=int(refine_iterations),
             radius=0.05,
-            max_chord=max_chord * self.length,
-            max_stretch=max_stretch * self.length,
             budget_steps=int(round(refine_s / context.dt)),
         )
         self.refine_above = refine_mm * 1e-3

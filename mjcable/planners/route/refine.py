@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
+from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 from mjcable.planners import PlannerContext
 
 #: Dither cycles per relaxation; their amplitude falls linearly to zero.
@@ -46,8 +46,6 @@ class RefineSettings:
     amplitude_rad: float  # of each angle, rad
     iterations: int  # Newton steps at most
     radius: float  # first trust radius, scaled pose units (1 rad, or L/2 of translation)
-    max_chord: float  # largest end distance while dithering, m
-    max_stretch: float  # largest predicted pull beyond the length while dithering, m
     budget_steps: int  # no Newton step is started that could end past this many control steps
 
 
@@ -66,12 +64,14 @@ class RelaxedNewton:
         scale: np.ndarray,
         to_model: Callable[[Poses], Poses],
         rng: np.random.Generator,
+        check: Callable[[Equilibrium, Poses], bool],
     ):
         self.context, self.model, self.settings = context, model, settings
         self.free = np.asarray(context.dof, bool).ravel()
         self.scale = np.asarray(scale, float)[self.free]
         self.to_model = to_model
         self.rng = rng
+        self.check = check  # may the model's cable go from this equilibrium to these poses?
         self.bound = context.step_bound
         self.errors_mm: list[float] = []  # relaxed mean error after each relaxation
         self._steps = 0  # control steps so far
@@ -143,9 +143,8 @@ class RelaxedNewton:
 
     def _relax(self, base: Poses, measured: np.ndarray):
         """Dither about `base`, one random direction per cycle, the amplitude falling to zero;
-        hold; the measured shape. An amplitude that would pull the cable taut (end distance
-        past `max_chord`, or the model's equilibrium pulled past `max_stretch`) is halved, up
-        to four times, else that cycle is skipped."""
+        hold; the measured shape. An amplitude that `check` refuses (the model's cable would
+        snap, fold or go taut) is halved, up to four times, else that cycle is skipped."""
         s = self.settings
         dof = np.asarray(self.context.dof, bool)
         amplitude = np.where(dof, [[s.amplitude_m, s.amplitude_m, s.amplitude_rad]] * 2, 0.0)
@@ -170,45 +169,25 @@ class RelaxedNewton:
             measured = yield base.copy()
         return measured
 
-    def _slack_target(self, g: Poses, dx: np.ndarray, eq) -> Poses | None:
-        """`g` moved by `dx`, halved (up to four times) until the model's cable there stays
-        slack: end distance within `max_chord` (or no larger than now) and pulled no more than
-        `max_stretch`; None if it never does."""
-        s = self.settings
-        chord_now = float(np.linalg.norm(g[1, :2] - g[0, :2]))
+    def _slack_target(self, g: Poses, dx: np.ndarray, eq: Equilibrium) -> Poses | None:
+        """`g` moved by `dx`, halved (up to four times) until `check` lets the model's cable
+        get there from `eq` (no snap, no fold, slack: the route planner's edge checks); None if
+        it never does."""
         for _ in range(5):
             target = g.copy()
             target.ravel()[self.free] += dx
-            chord = float(np.linalg.norm(target[1, :2] - target[0, :2]))
-            if chord <= max(s.max_chord, chord_now):
-                try:
-                    moved = self.model.continue_to(eq, self.to_model(target))
-                    if self.model.stretch(moved) <= s.max_stretch:
-                        return target
-                except EquilibriumNotFound:
-                    pass
+            if self.check(eq, self.to_model(target)):
+                return target
             dx = 0.5 * dx
         return None
 
-    def _slack_offset(self, base: Poses, offset: Poses, eq) -> Poses | None:
-        s = self.settings
+    def _slack_offset(self, base: Poses, offset: Poses, eq: Equilibrium | None) -> Poses | None:
+        """`offset`, halved (up to four times) until `check` lets the model's cable get to
+        both `base` + `offset` and `base` - `offset` from `eq`; None if it never does."""
+        if eq is None:
+            return None
         for _ in range(5):
-            ok = True
-            for sign in (1.0, -1.0):
-                poses = base + sign * offset
-                if np.linalg.norm(poses[1, :2] - poses[0, :2]) > s.max_chord:
-                    ok = False
-                    break
-                if eq is not None:
-                    try:
-                        moved = self.model.continue_to(eq, self.to_model(poses))
-                    except EquilibriumNotFound:
-                        ok = False
-                        break
-                    if self.model.stretch(moved) > s.max_stretch:
-                        ok = False
-                        break
-            if ok:
+            if all(self.check(eq, self.to_model(base + sign * offset)) for sign in (1.0, -1.0)):
                 return offset
             offset = 0.5 * offset
         return None
