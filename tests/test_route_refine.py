@@ -3,6 +3,8 @@ against the planner's own model as the plant (a cable with no friction: relaxed 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from conftest import task_dict
@@ -80,3 +82,70 @@ def test_bad_refinement_options_name_the_option(option, value):
     context = PlannerContext.from_task(task_from_dict(task_dict(), "<t>"))
     with pytest.raises(ConfigError, match=option):
         make_planner("route", context, **{option: value})
+
+
+def _refiner(budget_steps, check=lambda eq, g: True, iterations=4):
+    model = ElasticaModel(N, L / (N - 1))
+    context = PlannerContext(n=N, l_s=L / (N - 1), dof=np.ones((2, 3), bool))
+    settings = RefineSettings(
+        amplitude_m=0.005,
+        amplitude_rad=0.01,
+        iterations=iterations,
+        radius=0.05,
+        budget_steps=budget_steps,
+    )
+    scale = np.tile([2 / L, 2 / L, 1.0], 2)
+    rng = np.random.default_rng(0)
+    return RelaxedNewton(context, model, settings, scale, lambda g: g, rng, check), model, context
+
+
+@pytest.mark.parametrize("budget", [100, 1000, 2300, 6000])
+def test_the_refinement_keeps_to_its_budget_of_control_steps(budget):
+    """A budget shorter than one relaxation yields nothing; longer ones are never overrun, also
+    where every step is refused (a plant that does not move: the error never falls, each step
+    costs a second move and relaxation). One relaxation: 6 cycles of the period at which a
+    5 mm dither reaches 0.9 x 0.03 m/s (the 0.01 rad one is faster at 0.9 x 0.08 rad/s), and a
+    0.5 s hold, in 10 ms control steps."""
+    refiner, model, context = _refiner(budget)
+    goal_poses = np.array([[0.0, 0.0, 0.4], [0.5, 0.05, -0.3]])
+    eq = model.solve(goal_poses, np.linspace(0.4, -0.3, N - 1))
+    desired = eq.points + 0.01  # unreachable: every step is tried, none is better
+    manoeuvre = refiner.run(eq.points, eq.poses, desired)
+    count = 0
+    try:
+        next(manoeuvre)
+        count = 1
+        while True:
+            manoeuvre.send(eq.points)  # the cable never moves
+            count += 1
+    except StopIteration:
+        pass
+    relaxation = 6 * math.ceil(2 * math.pi * 0.005 / (0.9 * 0.03) / 0.01) + 50
+    assert refiner._relax_steps() == relaxation == 752
+    assert count <= budget
+    if budget < relaxation:
+        assert count == 0
+    else:
+        assert count >= relaxation  # at least the first relaxation ran
+
+
+def test_route_refines_where_its_closed_loop_stalls_on_a_mismatched_cable():
+    """On a quasi-static cable unlike the model (issue 2's mismatch), with refinement on and
+    any stall refined: it runs (busy, not ended by the runner's stall rule), the run ends by a
+    stall after it, not by the timeout, and no worse than where the loop had stalled."""
+    from conftest import QUASI_STATIC, TASKS
+
+    from mjcable.core.task import load_task
+    from mjcable.experiments.batch import mismatch_with_seed
+    from mjcable.runner import RunConfig, run_task
+
+    task = load_task(TASKS / "bideform-tc3.toml").with_mismatch(mismatch_with_seed(0))
+    options = {"refine_iterations": 3, "refine_mm": 1e-3}
+    config = RunConfig(model=QUASI_STATIC, planner="route", planner_options=options)
+    summary = run_task(task, config).summary
+    errors = summary["route_refined_mm"]
+    assert len(errors) >= 2, errors  # the first relaxation and at least one step
+    assert summary["stage_ends"][-1]["end"] == "stalled"
+    # (the diagnostics round to 0.1 um)
+    assert summary["e_mean_mm"] <= errors[0] + 1e-4
+    assert summary["e_mean_mm"] == pytest.approx(min(errors), abs=1e-4)

@@ -124,9 +124,12 @@ def test_bad_configuration_is_a_config_error(task):
 
 
 class BusyHolder(Planner):
-    """Holds the poses still; busy() for its first 300 control steps (3 s)."""
+    """Moves gripper 2 toward gripper 1 at full speed for 1.5 s, then holds still: busy() from
+    1.5 s to 4.5 s (300 control steps), not busy afterwards."""
 
     def __init__(self, context):
+        self.step = np.zeros((2, 3))
+        self.step[1, 0] = -context.step_bound[1, 0]
         self.calls = 0
 
     def reset(self, measured, poses):
@@ -134,22 +137,22 @@ class BusyHolder(Planner):
 
     def plan(self, measured, poses, profile):
         self.calls += 1
-        return np.asarray(poses, float)
+        poses = np.asarray(poses, float)
+        return poses + self.step if self.calls <= 150 else poses
 
     def busy(self):
-        return self.calls <= 300
+        return 150 < self.calls <= 450
 
 
 def test_a_busy_planner_suspends_the_stall_rule_but_not_the_timeout():
-    """A planner that holds still stalls after the 1 s window; one that says it is busy for
-    3 s stalls 1 s after that, and a stage timeout shorter than its busy time still ends it."""
+    """Held still from 1.5 s, the planner stalls 1 s after it stops being busy (5.5 s), not
+    1 s after it stopped moving (2.5 s) nor at the first step after busy (4.5 s: the window
+    starts again); a stage timeout shorter than its busy time still ends the stage."""
     task = load_task(TASKS / "bideform-tc1.toml")
     holder = f"{__name__}:BusyHolder"
     config = RunConfig(model=QUASI_STATIC, planner=holder, initial_settle_s=0.0, settle_s=0.0)
-    summary = run_task(task, config).summary
-    first = summary["stage_ends"][0]
-    assert first["end"] == "stalled"
-    assert 4.0 - 0.02 <= first["t"] <= 4.0 + 0.02, first  # 3 s busy, then the 1 s window
-    config.stage_timeout_s = 2.0
     first = run_task(task, config).summary["stage_ends"][0]
-    assert first["end"] == "timeout" and abs(first["t"] - 2.0) < 0.02, first
+    assert first["end"] == "stalled" and abs(first["t"] - 5.5) < 0.02, first
+    config.stage_timeout_s = 3.0
+    first = run_task(task, config).summary["stage_ends"][0]
+    assert first["end"] == "timeout" and abs(first["t"] - 3.0) < 0.02, first

@@ -87,7 +87,8 @@ def make_planner(name: str, context: PlannerContext, **options: Any) -> Planner:
 
 def check_planner_options(name: str, options: dict[str, Any]) -> None:
     """ConfigError unless the planner `name` takes every key of `options` and accepts its
-    value (it is built once on a small context: its own checks name the option)."""
+    value (it is built once on a small context; the built-in planners' own checks name the
+    option, a plugin's refusal is passed on as it words it)."""
     import inspect
 
     from mjcable.plugins import resolve
@@ -102,7 +103,7 @@ def check_planner_options(name: str, options: dict[str, Any]) -> None:
         context = PlannerContext(n=10, l_s=0.05, dof=np.ones((2, 3), bool))
         try:
             cls(context, **options)
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, ArithmeticError) as exc:
             raise ConfigError(f"--planner-option: the {name} planner refused them: {exc}") from None
 
 

@@ -32,6 +32,7 @@ from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNo
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.planners.base import Planner
+from mjcable.planners.options import check_number
 
 
 class EquilibriumPlanner(Planner):
@@ -46,6 +47,12 @@ class EquilibriumPlanner(Planner):
         far_gain: float = 0.05,
         far_mm: float = 5.0,
     ):
+        check_number("resync_mm", resync_mm, lower=0.0)
+        check_number("reg", reg, lower=0.0, strict=False)
+        if max_stretch is not None:
+            check_number("max_stretch", max_stretch, lower=0.0, strict=False)
+        for name, value in (("gain", gain), ("far_gain", far_gain), ("far_mm", far_mm)):
+            check_number(name, value, lower=0.0)
         self.context = context
         self.model = ElasticaModel(context.n, context.l_s)
         length = context.l_s * (context.n - 1)

@@ -19,10 +19,13 @@ import numpy as np
 
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.planners.base import Planner
+from mjcable.planners.options import check_count, check_number
 
 
 class PaperPlanner(Planner):
     def __init__(self, context: PlannerContext, *, iterations: int = 2, reg: float = 1e-12):
+        check_count("iterations", iterations)
+        check_number("reg", reg, lower=0.0, strict=False)
         self.context = context
         self.iterations = iterations
         self.reg = reg

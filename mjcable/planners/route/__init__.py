@@ -68,7 +68,7 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
   (no progress of the poses or of the error for 1 s) and end the run early.
 
 Refinement (opt-in: `refine_iterations` > 0): where the last stage's closed loop has not
-bettered the measured error by 1 % for 50 control steps and it is above `refine_mm`, the
+bettered the measured error by 1 % for 20 control steps and it is above `refine_mm`, the
 grippers dither so that the cable relaxes to its equilibrium at their poses (on a table, friction
 holds it where the loop dragged it), then take Newton steps on the relaxed shapes
 (:mod:`~mjcable.planners.route.refine`); the planner is busy meanwhile

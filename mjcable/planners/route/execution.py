@@ -39,11 +39,14 @@ class Execution(Planner):
 
     def perceive(self, seen: np.ndarray) -> np.ndarray:
         """Occluded points (NaN rows) from the model's shape at the poses just reached: the
-        equilibrium followed along the path, or the inner planner's while it closes the loop
+        equilibrium followed along the path, the inner planner's while it closes the loop, the
+        refinement's at its last relaxed shape while it runs
         (a straight interpolation would cut the corners of a bent cable and, followed
         closed-loop, pull the real cable there); by interpolation before any model state."""
         missing = np.isnan(seen).any(axis=1)
         model = self._track if self._track is not None else self.inner.eq
+        if self._refining is not None and self._refiner.eq is not None:
+            model = self._refiner.eq  # the inner planner is idle meanwhile
         if not missing.any() or model is None:
             return super().perceive(seen)
         filled = np.array(seen, float)

@@ -17,6 +17,7 @@ from mjcable.core.path import generate_path
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext
 from mjcable.planners.equilibrium import EquilibriumPlanner
+from mjcable.planners.options import check_count, check_number
 from mjcable.planners.route.checks import EdgeChecker, Plan
 from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage
 from mjcable.planners.route.goal import goal_equilibrium
@@ -57,15 +58,17 @@ class RoutePlanner(Execution):
     - `final_options` (None): keyword options of the inner `equilibrium` planner.
     - `refine_iterations` (0: off): Newton steps of the refinement on the relaxed cable
       (:mod:`~mjcable.planners.route.refine`) where the last stage's closed loop stalls; off by
-      default: on the table at friction 0.3 it turned 3 of 8 stalled runs into successes and
-      made 2 others worse (README, "Friction").
+      default: on 25 tasks at friction 0.3 (README, "Tried against the friction stalls") it
+      turned as many runs into failures as into successes on `mujoco` and left two of them
+      30-60 mm off.
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
-      desired shape: below it a relaxation's own scatter (0.06-0.30 mm after a dither, measured
-      at friction 0.3) is as large as what it could gain.
+      desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
+      0.3) is as large as what it could gain.
     - `dither_mm` (5.0) and `dither_rad` (0.01): the dither's amplitude per translation and
       angle; its period is the shortest the velocity bounds allow.
-    - `refine_s` (40.0): simulated time after which the refinement starts no more steps (the
-      runner's final stage times out after 60 s by default).
+    - `refine_s` (40.0): simulated time the refinement may take from its start; no relaxation
+      or step is begun that could end later. The runner's final-stage timeout (60 s by
+      default) counts from the stage's start, and a run it ends fails whatever its error.
     """
 
     def __init__(
@@ -333,10 +336,10 @@ def _check_options(
     refine_s: Any,
 ) -> None:
     """ConfigError for the first option out of its range."""
-    _check("min_mode", min_mode, lower=0.0, strict=False)
-    _check("max_chord", max_chord, lower=0.0, upper=1.0)
-    _check("max_stretch", max_stretch, lower=0.0, strict=False)
-    _check("min_gap", min_gap, lower=0.0, strict=False)
+    check_number("min_mode", min_mode, lower=0.0, strict=False)
+    check_number("max_chord", max_chord, lower=0.0, upper=1.0)
+    check_number("max_stretch", max_stretch, lower=0.0, strict=False)
+    check_number("min_gap", min_gap, lower=0.0, strict=False)
     for name, value in (
         ("substep", substep),
         ("substep_rad", substep_rad),
@@ -350,9 +353,10 @@ def _check_options(
         ("refine_mm", refine_mm),
         ("dither_mm", dither_mm),
         ("dither_rad", dither_rad),
-        ("refine_s", refine_s),
     ):
-        _check(name, value, lower=0.0)
+        check_number(name, value, lower=0.0)
+    # At most a day of simulated time: the budget is a count of control steps.
+    check_number("refine_s", refine_s, lower=0.0, upper=86400.0)
     for name, value in (
         ("max_iterations", max_iterations),
         ("shortcuts", shortcuts),
@@ -360,22 +364,8 @@ def _check_options(
         ("max_replans", max_replans),
         ("refine_iterations", refine_iterations),
     ):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-            raise ConfigError(f"planner option {name}: expected a whole number >= 0, got {value!r}")
+        check_count(name, value)
     if final_options is not None and not isinstance(final_options, Mapping):
         raise ConfigError(
             f"planner option final_options: expected a table of options, got {final_options!r}"
         )
-
-
-def _check(
-    name: str, value: Any, *, lower: float, upper: float | None = None, strict: bool = True
-) -> None:
-    ok = isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
-    ok = ok and math.isfinite(value) and (value > lower if strict else value >= lower)
-    ok = ok and (upper is None or value <= upper)
-    if not ok:
-        where = f"{'>' if strict else '>='} {lower:g}" + (
-            f" and <= {upper:g}" if upper is not None else ""
-        )
-        raise ConfigError(f"planner option {name}: expected a number {where}, got {value!r}")

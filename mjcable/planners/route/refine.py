@@ -5,21 +5,23 @@ On a table with friction the closed loop drags the cable: the shape it measures 
 cable's equilibrium at the commanded poses, the loop stalls 1-2 mm from the goal and the shape
 still changes once the grippers stop (seen on the default MuJoCo chain at friction 0.3: 1.27 mm
 at the stall, 1.76 mm after the runner's 1 s settle). A small dither of the grippers about fixed
-poses lets the cable slide to its equilibrium there (measured: from 0.96-1.0 mm to 0.19-0.30 mm
-of the frictionless chain's shape after four decaying cycles, 0.06 mm after eight), and the
-relaxed shape is what the model predicts: a function of the poses again, not of the way there.
+poses lets the cable slide to its equilibrium there (measured at friction 0.3: the six decaying
+cycles used here, 5 mm and 0.01 rad, left five cables 0.02-0.26 mm from the frictionless chain's
+shape at the same poses; two of them had been 0.96 and 1.0 mm from it before), and the relaxed
+shape is what the model predicts: a function of the poses again, not of the way there.
 
 :class:`RelaxedNewton` alternates: dither about the poses and measure the relaxed shape; a
 Gauss-Newton step on the model's Jacobian, Broyden-updated from the relaxed shapes measured so
 far, inside a trust region; move there at the step bound and relax. A step that lowered the
 relaxed error is kept and the region grows; otherwise the grippers go back, the cable is relaxed
-there again and the region shrinks. It ends at the best relaxed poses, within a budget of
-control steps (the runner ends a stage after its timeout, busy or not). On a
-frictionless plant where the loop has converged the first step is its own fixed point, close to
-zero, and it ends at once.
+there again (friction makes that no exact reset: seen 11.4 mm, then 15.7 mm at the same poses)
+and the region shrinks. It ends at the last kept poses, within a budget of control steps (the
+runner ends a stage after its timeout, busy or not). On a frictionless plant where the loop has
+converged, the first step is its own fixed point, close to zero, and it ends after the first
+relaxation.
 
 It is a generator: each ``send(measured)`` returns the next commanded poses (the model frame is
-the caller's); it ends with the best poses and their relaxed error as StopIteration's value.
+the caller's); it ends with the last kept poses and their relaxed error as StopIteration's value.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ class RefineSettings:
     amplitude_rad: float  # of each angle, rad
     iterations: int  # Newton steps at most
     radius: float  # first trust radius, scaled pose units (1 rad, or L/2 of translation)
-    budget_steps: int  # no Newton step is started that could end past this many control steps
+    budget_steps: int  # no relaxation or step is started that could end past this many steps
 
 
 Poses = np.ndarray
@@ -75,6 +77,8 @@ class RelaxedNewton:
         self.bound = context.step_bound
         self.errors_mm: list[float] = []  # relaxed mean error after each relaxation
         self._steps = 0  # control steps so far
+        #: The model's equilibrium at the last relaxed shape (fills occluded points meanwhile).
+        self.eq: Equilibrium | None = None
 
     def _error(self, measured: np.ndarray, desired: np.ndarray) -> float:
         return float(np.linalg.norm(measured - desired, axis=1).mean())
@@ -83,29 +87,34 @@ class RelaxedNewton:
         s = self.settings
         self._steps = 0
         g = np.array(poses, float)
+        if self._relax_steps() > s.budget_steps:  # not even one relaxation fits
+            return g, self._error(measured, desired)
         measured = yield from self._relax(g, measured)
-        relax_cost = self._steps  # control steps of one relaxation
         error = self._error(measured, desired)
         self.errors_mm.append(error * 1e3)
         try:
-            eq = self.model.solve_from_points(self.to_model(g), measured)
-        except EquilibriumNotFound:
+            self.eq = self.model.solve_from_points(self.to_model(g), measured)
+            jac = self.model.jacobian(self.eq)[:, self.free]
+        except (EquilibriumNotFound, np.linalg.LinAlgError):
             return g, error
-        jac = self.model.jacobian(eq)[:, self.free]
         radius = s.radius
         for _ in range(s.iterations):
-            # A step costs a move and a relaxation (a refused one a second of each).
-            if self._steps + 2 * relax_cost > s.budget_steps:
-                break
             residual = (measured - desired).ravel()
-            dx = np.linalg.lstsq(jac, -residual, rcond=1e-8)[0]
+            try:
+                dx = np.linalg.lstsq(jac, -residual, rcond=1e-8)[0]
+            except np.linalg.LinAlgError:
+                break
             size = float(np.abs(dx * self.scale).max())
             if size < 1e-4:  # the model's own fixed point: nothing left to correct
                 break
             if size > radius:
                 dx *= radius / size
-            target = self._slack_target(g, dx, eq)
+            target = self._slack_target(g, dx, self.eq)
             if target is None:
+                break
+            # There and back (if refused), each with a relaxation: it must fit in the budget.
+            cost = 2 * (self._move_steps(g, target) + self._relax_steps())
+            if self._steps + cost > s.budget_steps:
                 break
             dx = (target - g).ravel()[self.free]
             trial = yield from self._move(g, target, measured)
@@ -118,8 +127,8 @@ class RelaxedNewton:
             if trial_error < error:  # accepted: the trust region grows
                 g, measured, error = target, trial, trial_error
                 radius = min(2.0 * radius, 4.0 * s.radius)
-                try:  # the model's state at the new poses, for the next slack checks
-                    eq = self.model.solve_from_points(self.to_model(g), measured)
+                try:  # the model's state at the new poses, for the next checks
+                    self.eq = self.model.solve_from_points(self.to_model(g), measured)
                 except EquilibriumNotFound:
                     pass
             else:  # refused: back to the best poses, relaxed again, in a smaller region
@@ -130,12 +139,31 @@ class RelaxedNewton:
                 self.errors_mm.append(error * 1e3)
         return g, error
 
+    def _move_steps(self, start: Poses, target: Poses) -> int:
+        moving = self.bound > 0
+        change = np.abs(target - start)[moving]
+        return int(np.ceil(float(np.max(change / self.bound[moving])))) if change.size else 0
+
+    def _relax_steps(self) -> int:
+        """Control steps of one relaxation with every dither cycle run."""
+        return RELAX_CYCLES * self._period_steps() + self._hold_steps()
+
+    def _period_steps(self) -> int:
+        s = self.settings
+        dof = np.asarray(self.context.dof, bool)
+        amplitude = np.where(dof, [[s.amplitude_m, s.amplitude_m, s.amplitude_rad]] * 2, 0.0)
+        eta = np.asarray(self.context.eta, float).reshape(2, 3)
+        period = float(np.max(2.0 * np.pi * amplitude[dof] / (DITHER_SPEED * eta[dof])))
+        return max(2, int(np.ceil(period / self.context.dt)))
+
+    def _hold_steps(self) -> int:
+        return max(1, round(RELAX_HOLD_S / self.context.dt))
+
     # ------------------------------------------------------------------------------------------
     def _move(self, start: Poses, target: Poses, measured: np.ndarray):
         """Straight from `start` to `target`, every coordinate at most its step bound."""
         change = target - start
-        moving = self.bound > 0
-        steps = int(np.ceil(float(np.max(np.abs(change[moving]) / self.bound[moving]))))
+        steps = self._move_steps(start, target)
         for k in range(1, steps + 1):
             self._steps += 1
             measured = yield start + change * (k / steps)
@@ -148,9 +176,7 @@ class RelaxedNewton:
         s = self.settings
         dof = np.asarray(self.context.dof, bool)
         amplitude = np.where(dof, [[s.amplitude_m, s.amplitude_m, s.amplitude_rad]] * 2, 0.0)
-        eta = np.asarray(self.context.eta, float).reshape(2, 3)
-        period = float(np.max(2.0 * np.pi * amplitude[dof] / (DITHER_SPEED * eta[dof])))
-        steps = max(2, int(np.ceil(period / self.context.dt)))
+        steps = self._period_steps()
         try:
             eq = self.model.solve_from_points(self.to_model(base), measured)
         except EquilibriumNotFound:
@@ -164,7 +190,7 @@ class RelaxedNewton:
             for k in range(1, steps + 1):
                 self._steps += 1
                 measured = yield base + offset * np.sin(2.0 * np.pi * k / steps)
-        for _ in range(max(1, round(RELAX_HOLD_S / self.context.dt))):
+        for _ in range(self._hold_steps()):
             self._steps += 1
             measured = yield base.copy()
         return measured
