@@ -129,23 +129,26 @@ def test_the_refinement_keeps_to_its_budget_of_control_steps(budget):
         assert count >= relaxation  # at least the first relaxation ran
 
 
-def test_route_refines_where_its_closed_loop_stalls_on_a_mismatched_cable():
+@pytest.mark.parametrize("name", ["bideform-tc3", "bmdeform-tc2"])
+def test_route_refines_where_its_closed_loop_stalls_on_a_mismatched_cable(name):
     """On a quasi-static cable unlike the model (issue 2's mismatch), with refinement on and
     any stall refined: it runs (busy, not ended by the runner's stall rule), the run ends by a
-    stall after it, not by the timeout, and no worse than where the loop had stalled."""
+    stall after it, not by the timeout, and at the error of the poses it kept, which on a cable
+    without friction (a relaxation changes nothing) is no worse than where it started."""
     from conftest import QUASI_STATIC, TASKS
 
     from mjcable.core.task import load_task
     from mjcable.experiments.batch import mismatch_with_seed
     from mjcable.runner import RunConfig, run_task
 
-    task = load_task(TASKS / "bideform-tc3.toml").with_mismatch(mismatch_with_seed(0))
+    task = load_task(TASKS / f"{name}.toml").with_mismatch(mismatch_with_seed(0))
     options = {"refine_iterations": 3, "refine_mm": 1e-3}
     config = RunConfig(model=QUASI_STATIC, planner="route", planner_options=options)
     summary = run_task(task, config).summary
     errors = summary["route_refined_mm"]
     assert len(errors) >= 2, errors  # the first relaxation and at least one step
     assert summary["stage_ends"][-1]["end"] == "stalled"
-    # (the diagnostics round to 0.1 um)
-    assert summary["e_mean_mm"] <= errors[0] + 1e-4
-    assert summary["e_mean_mm"] == pytest.approx(min(errors), abs=1e-4)
+    start, kept = summary["route_refine_start_mm"], errors[-1]
+    assert kept == pytest.approx(min(errors), abs=1e-4)  # (the diagnostics round to 0.1 um)
+    assert kept <= start + 1e-4
+    assert summary["e_mean_mm"] == pytest.approx(kept, abs=1e-4)

@@ -72,7 +72,10 @@ bettered the measured error by 1 % for 20 control steps and it is above `refine_
 grippers dither so that the cable relaxes to its equilibrium at their poses (on a table, friction
 holds it where the loop dragged it), then take Newton steps on the relaxed shapes
 (:mod:`~mjcable.planners.route.refine`); the planner is busy meanwhile
-(:meth:`~mjcable.planners.base.Planner.busy`), and holds the best relaxed poses afterwards.
+(:meth:`~mjcable.planners.base.Planner.busy`). Afterwards it holds the poses the refinement
+kept where their relaxed error is no larger (to 1 um) than the measured error it started
+from; otherwise the
+closed loop takes the cable back from where it is.
 
 The modules: :mod:`~mjcable.planners.route.goal` (1), :mod:`~mjcable.planners.route.checks`
 (2, with :mod:`~mjcable.planners.route.follower`), :mod:`~mjcable.planners.route.search` (3),

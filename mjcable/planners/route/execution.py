@@ -64,8 +64,12 @@ class Execution(Planner):
                 return self._refining.send(measured)
             except StopIteration as stop:
                 self._refining = None
-                self._held = stop.value[0]
-        if self._held is not None:  # refined: hold the best relaxed poses
+                kept, error = stop.value
+                if error <= self._error_before_refining + 1e-6:  # (no worse, to 1 um)
+                    self._held = kept
+                else:  # it did not help: the closed loop takes the cable back from here
+                    self.inner.reset(measured, poses)
+        if self._held is not None:  # refined: hold the poses it kept
             return self._held.copy()
         if self._final_stalled(measured, profile):
             return self._start_refinement(measured, poses)
@@ -113,6 +117,7 @@ class Execution(Planner):
 
     def _start_refinement(self, measured: np.ndarray, poses: np.ndarray) -> np.ndarray:
         self._refined = True
+        self._error_before_refining = float(np.linalg.norm(measured - self._desired, axis=1).mean())
         refiner = RelaxedNewton(
             self.context,
             self.model,

@@ -190,7 +190,8 @@ class RoutePlanner(Execution):
         self._refining = None  # the refinement's generator while it runs
         self._refiner: RelaxedNewton | None = None
         self._refined = False  # it has run (once per run)
-        self._held: np.ndarray | None = None  # its best poses, held once it has ended
+        self._held: np.ndarray | None = None  # its poses, held once it has ended (if better)
+        self._error_before_refining = math.inf
         self._best_closed, self._closed_steps = math.inf, 0  # the last stage's closed loop
         self._diag: dict[str, Any] = {
             "route_plan_time_s": 0.0,
@@ -217,6 +218,11 @@ class RoutePlanner(Execution):
 
     def diagnostics(self) -> dict[str, Any]:
         self._diag["route_edges_checked"] = self.checks.edges_checked
+        # The measured error where the refinement started, and its relaxed errors (the last
+        # is that of the poses it kept), mm.
+        self._diag["route_refine_start_mm"] = (
+            round(self._error_before_refining * 1e3, 4) if self._refiner else None
+        )
         self._diag["route_refined_mm"] = (
             [round(e, 4) for e in self._refiner.errors_mm] if self._refiner else []
         )
