@@ -59,8 +59,9 @@ class RoutePlanner(Execution):
     - `refine_iterations` (0: off): Newton steps of the refinement on the relaxed cable
       (:mod:`~mjcable.planners.route.refine`) where the last stage's closed loop stalls; off by
       default: on 25 tasks at friction 0.3 (README, "Tried against the friction stalls") it
-      made 3 more successes and one failure on `mujoco`, 3 more on `mujoco-iiwa`, but left
-      runs that had stalled 1-2 mm off 28-38 mm off (3 on `mujoco`, 2 with the arms).
+      made 3 more successes and one failure on `mujoco`, 3 more on `mujoco-iiwa`, but runs
+      whose closed loop had stalled 0.7-2.2 mm off ended 28-38 mm off (3 on `mujoco`, 2 with
+      the arms).
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
       0.3) is as large as what it could gain.
