@@ -52,6 +52,7 @@ def test_refinement_steps_to_the_desired_shape_on_an_exact_plant(refine_from):
         iterations=4,
         radius=0.05,
         budget_steps=10**6,
+        leave_m=0.01,
     )
     scale = np.tile([2 / L, 2 / L, 1.0], 2)
     refiner = RelaxedNewton(
@@ -93,6 +94,7 @@ def _refiner(budget_steps, check=lambda eq, g: True, iterations=4):
         iterations=iterations,
         radius=0.05,
         budget_steps=budget_steps,
+        leave_m=0.01,
     )
     scale = np.tile([2 / L, 2 / L, 1.0], 2)
     rng = np.random.default_rng(0)

@@ -50,7 +50,8 @@ class RoutePlanner(Execution):
     - `max_plan_s` (10.0): wall-clock safety cap of one search, s.
     - `seed` (0): the search's random generator.
     - `replan_mm` (10.0): mean distance between measured and predicted shapes that triggers a
-      replan; `max_replans` (3).
+      replan (and a relaxation of the refinement that moves the cable this far ends it);
+      `max_replans` (3).
     - `approach_s` (1.0): the path's last leg ends in an exponential approach with this time
       constant, s; `handover_mm` (1.0): the inner `equilibrium` planner takes over once the
       model's shape at the commanded poses is this close (mean) to the goal, or once the
@@ -163,6 +164,7 @@ class RoutePlanner(Execution):
             iterations=int(refine_iterations),
             radius=0.05,
             budget_steps=int(round(refine_s / context.dt)),
+            leave_m=replan_mm * 1e-3,
         )
         self.refine_above = refine_mm * 1e-3
         self._refine_seed = int(seed)

@@ -15,7 +15,9 @@ Gauss-Newton step on the model's Jacobian, Broyden-updated from the relaxed shap
 far, inside a trust region; move there at the step bound and relax. A step that lowered the
 relaxed error is kept and the region grows; otherwise the grippers go back, the cable is relaxed
 there again (friction makes that no exact reset: seen 11.4 mm, then 15.7 mm at the same poses)
-and the region shrinks. It ends at the last kept poses, within a budget of control steps (the
+and the region shrinks. A relaxation that moves the cable farther than `leave_m` (the route
+planner's `replan_mm`) has taken it off its branch and ends the refinement there. It ends at the
+last kept poses, within a budget of control steps (the
 runner ends a stage after its timeout, busy or not). On a frictionless plant where the loop has
 converged, the first step is its own fixed point, close to zero, and it ends after the first
 relaxation.
@@ -49,6 +51,7 @@ class RefineSettings:
     iterations: int  # Newton steps at most
     radius: float  # first trust radius, scaled pose units (1 rad, or L/2 of translation)
     budget_steps: int  # no relaxation or step is started that could end past this many steps
+    leave_m: float  # a relaxation moving the cable farther than this (mean) ends it, m
 
 
 Poses = np.ndarray
@@ -77,6 +80,7 @@ class RelaxedNewton:
         self.bound = context.step_bound
         self.errors_mm: list[float] = []  # relaxed mean error after each relaxation
         self._steps = 0  # control steps so far
+        self.left = False  # the last relaxation took the cable off its branch
         #: The model's equilibrium at the last relaxed shape (fills occluded points meanwhile).
         self.eq: Equilibrium | None = None
 
@@ -89,9 +93,12 @@ class RelaxedNewton:
         g = np.array(poses, float)
         if self._relax_steps() > s.budget_steps:  # not even one relaxation fits
             return g, self._error(measured, desired)
+        before = measured
         measured = yield from self._relax(g, measured)
         error = self._error(measured, desired)
         self.errors_mm.append(error * 1e3)
+        if self._left(before, measured):
+            return g, error
         try:
             self.eq = self.model.solve_from_points(self.to_model(g), measured)
             jac = self.model.jacobian(self.eq)[:, self.free]
@@ -117,10 +124,12 @@ class RelaxedNewton:
             if self._steps + cost > s.budget_steps:
                 break
             dx = (target - g).ravel()[self.free]
-            trial = yield from self._move(g, target, measured)
-            trial = yield from self._relax(target, trial)
+            moved = yield from self._move(g, target, measured)
+            trial = yield from self._relax(target, moved)
             trial_error = self._error(trial, desired)
             self.errors_mm.append(trial_error * 1e3)
+            if self._left(moved, trial):
+                return target, trial_error
             # Broyden's update along the step, from two relaxed shapes.
             change = (trial - measured).ravel()
             jac += np.outer(change - jac @ dx, dx) / float(dx @ dx)
@@ -138,6 +147,12 @@ class RelaxedNewton:
                 error = self._error(measured, desired)
                 self.errors_mm.append(error * 1e3)
         return g, error
+
+    def _left(self, before: np.ndarray, after: np.ndarray) -> bool:
+        """A relaxation that moved the cable farther (mean) than `leave_m` has taken it off
+        the branch it was on (seen: 47 mm, a snap): the refinement ends there."""
+        self.left = float(np.linalg.norm(after - before, axis=1).mean()) > self.settings.leave_m
+        return self.left
 
     def _move_steps(self, start: Poses, target: Poses) -> int:
         moving = self.bound > 0
