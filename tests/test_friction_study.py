@@ -56,6 +56,22 @@ def test_a_plant_without_friction_is_refused_with_one_line(tmp_path):
     assert not out.exists()
 
 
+def test_a_planner_option_the_planners_do_not_take_is_refused_with_one_line(tmp_path):
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "mjcable", "friction-study", "--out", str(out)]
+        + ["--planners", "route,equilibrium", "--planner-option", "refine_iterations=2"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        "mjcable friction-study: --planner-option refine_iterations: the equilibrium planner "
+        "has no such option"
+    ]
+    assert not out.exists()
+
+
 def test_the_report_tables_every_friction_and_counts_failures(tmp_path):
     runs = [
         {"model": "mujoco", "planner": "route", "friction": mu, "success": ok, "e_mean_mm": e}

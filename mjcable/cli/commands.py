@@ -314,7 +314,8 @@ def cmd_friction_study(args) -> int:
     from mjcable.experiments.outputs import prepare_output_dir
     from mjcable.plants import plant_class
 
-    _check_plugins(args.models, args.planners)
+    planner_options = dict(args.planner_option)
+    _check_plugins(args.models, args.planners, planner_options)
     for model in args.models:
         declared = plant_class(model).OPTIONS or {}
         if "friction" not in declared:
@@ -333,6 +334,7 @@ def cmd_friction_study(args) -> int:
         jobs=args.jobs,
         quiet=args.quiet,
         resume=args.resume,
+        planner_options=planner_options,
     )
     ok = sum(bool(r["success"]) for r in result["runs"])
     print(

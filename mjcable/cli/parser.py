@@ -203,6 +203,14 @@ def _add_friction_study(sub, plants: list[str], planners: list[str]) -> None:
         action="store_true",
         help="skip planner runs already done in --out (the hysteresis is measured again)",
     )
+    p.add_argument(
+        "--planner-option",
+        type=key_value,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keyword option of the planners (repeatable; every planner named must take it)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(
         default_task_folders=[tasks_dir(), benchmarks_dir() / "reconfig-chain" / "tasks"]

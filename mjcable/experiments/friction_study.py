@@ -156,9 +156,11 @@ def run_study(
     jobs: int = 1,
     quiet: bool = False,
     resume: bool = False,
+    planner_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Both measurements; writes results.json, report.md and friction_study.png in `out` and
-    returns {"runs": [...], "hysteresis": [...]}."""
+    returns {"runs": [...], "hysteresis": [...]}. `planner_options` go to every planner run
+    (the hysteresis moves the grippers without a planner)."""
     from mjcable.experiments.batch import run_batch
     from mjcable.experiments.benchmark import flat_row, make_jobs, read_task_info
     from mjcable.experiments.outputs import write_json_atomic, write_text_atomic
@@ -167,7 +169,8 @@ def run_study(
     started = time.perf_counter()
     runs: list[dict[str, Any]] = []
     for mu in frictions:
-        job_list = make_jobs(infos, models, planners, {"plant_options": {"friction": mu}})
+        config = {"plant_options": {"friction": mu}, "planner_options": dict(planner_options or {})}
+        job_list = make_jobs(infos, models, planners, config)
         if not quiet:
             print(f"friction {mu:g}: {len(job_list)} runs", flush=True)
         summaries = run_batch(
