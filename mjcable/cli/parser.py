@@ -203,14 +203,7 @@ def _add_friction_study(sub, plants: list[str], planners: list[str]) -> None:
         action="store_true",
         help="skip planner runs already done in --out (the hysteresis is measured again)",
     )
-    p.add_argument(
-        "--planner-option",
-        type=key_value,
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="keyword option of the planners (repeatable; every planner named must take it)",
-    )
+    add_planner_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(
         default_task_folders=[tasks_dir(), benchmarks_dir() / "reconfig-chain" / "tasks"]
@@ -304,15 +297,7 @@ def add_run_options(
         metavar="KEY=VALUE",
         help="extra keyword for the plant (repeatable)",
     )
-    p.add_argument(
-        "--planner-option",
-        type=key_value,
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="keyword option of the planner (repeatable; every planner named must take it), "
-        "e.g. refine_iterations=4 for route",
-    )
+    add_planner_option(p)
     if perception:
         p.add_argument(
             "--noise-mm",
@@ -328,4 +313,17 @@ def add_run_options(
         )
     p.add_argument(
         "--perception-seed", type=seed, default=0, help="seed of the noise and occlusion (0)"
+    )
+
+
+def add_planner_option(p: argparse.ArgumentParser) -> None:
+    """`--planner-option KEY=VALUE`, repeatable (checked against each named planner later)."""
+    p.add_argument(
+        "--planner-option",
+        type=key_value,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keyword option of the planner (repeatable; every planner named must take it), "
+        "e.g. refine_iterations=4 for route",
     )

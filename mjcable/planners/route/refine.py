@@ -163,10 +163,15 @@ class RelaxedNewton:
         """Control steps of one relaxation with every dither cycle run."""
         return RELAX_CYCLES * self._period_steps() + self._hold_steps()
 
-    def _period_steps(self) -> int:
+    def _amplitude(self) -> np.ndarray:
+        """(2, 3) dither amplitude per coordinate, zero where the setup fixes it."""
         s = self.settings
         dof = np.asarray(self.context.dof, bool)
-        amplitude = np.where(dof, [[s.amplitude_m, s.amplitude_m, s.amplitude_rad]] * 2, 0.0)
+        return np.where(dof, [[s.amplitude_m, s.amplitude_m, s.amplitude_rad]] * 2, 0.0)
+
+    def _period_steps(self) -> int:
+        dof = np.asarray(self.context.dof, bool)
+        amplitude = self._amplitude()
         eta = np.asarray(self.context.eta, float).reshape(2, 3)
         period = float(np.max(2.0 * np.pi * amplitude[dof] / (DITHER_SPEED * eta[dof])))
         return max(2, int(np.ceil(period / self.context.dt)))
@@ -188,9 +193,7 @@ class RelaxedNewton:
         """Dither about `base`, one random direction per cycle, the amplitude falling to zero;
         hold; the measured shape. An amplitude that `check` refuses (the model's cable would
         snap, fold or go taut) is halved, up to four times, else that cycle is skipped."""
-        s = self.settings
-        dof = np.asarray(self.context.dof, bool)
-        amplitude = np.where(dof, [[s.amplitude_m, s.amplitude_m, s.amplitude_rad]] * 2, 0.0)
+        amplitude = self._amplitude()
         steps = self._period_steps()
         try:
             eq = self.model.solve_from_points(self.to_model(base), measured)
