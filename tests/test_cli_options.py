@@ -89,3 +89,20 @@ def test_a_planner_option_reaches_the_planner(tmp_path):
     assert results["gain"]["config"]["planner_options"] == {"gain": 0.05}
     assert results["default"]["config"]["planner_options"] == {}
     assert results["gain"]["sim_time_s"] != results["default"]["sim_time_s"]
+
+
+@pytest.mark.parametrize("flag", ["--planner-option", "--plant-option"])
+def test_an_option_without_a_key_is_one_line(tmp_path, flag):
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "mjcable", "run", TASK, flag, "=3", "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        f"mjcable run: error: argument {flag}: expected KEY=VALUE, got '=3'"
+    ]
+    assert not (tmp_path / "o").exists()

@@ -119,7 +119,7 @@ def number_list(minimum: float, name: str, whole: bool = False):
 
 
 def key_value(text: str) -> tuple[str, Any]:
-    if "=" not in text:
+    if "=" not in text or not text.split("=", 1)[0].strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
     key, raw = text.split("=", 1)
     try:
