@@ -4,6 +4,7 @@ stage by stage, the branch watched, a replan where the cable has left it (see
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from mjcable.cables.shape_model import EquilibriumNotFound
 from mjcable.planners.base import Planner
+from mjcable.planners.route.identify import fit_joint_model, prediction_error
 from mjcable.planners.route.refine import RelaxedNewton
 
 #: While the measured shape is far from the model's, test where it settles on the model at most
@@ -24,6 +26,21 @@ HANDOVER_STEPS = 20
 #: stall window, which a cable that slips back after its best (seen: 1.02 -> 1.27 mm in 0.26 s)
 #: trips early.
 REFINE_STEPS = 20
+#: Identify the model only at a stall farther than this (mean, mm) from the desired shape: a
+#: loop on a plant like its model ends at 0.01-0.03 mm.
+IDENTIFY_ABOVE_MM = 0.05
+#: A fitted model steers the closed loop only where it predicts the rest shapes (the largest
+#: mean point error) at most this fraction of the nominal model's error.
+IDENTIFY_GAIN = 0.5
+#: A stalled shape is fitted only at rest: the grippers hold still until the measured points
+#: have moved less than `REST_MM` (mean, mm) over the last `REST_WINDOW_S` (s), for at most
+#: `REST_MAX_S` (s). The window outlasts half a period of the cable's ringing, whose turning
+#: points a shorter one takes for rest (seen with 0.1 s: a shape 1.4 mm from the plant statics'
+#: equilibrium). A cable that has not come to rest by then is no elastic equilibrium to fit
+#: (seen on the table with friction: it crept 30 mm in four 5 s holds): the identification ends.
+REST_MM = 0.01
+REST_WINDOW_S = 0.5
+REST_MAX_S = 4.0
 
 
 @dataclass
@@ -54,8 +71,10 @@ class Execution(Planner):
         return filled
 
     def busy(self) -> bool:
-        """True while a refinement dithers or steps (its error does not fall within a window)."""
-        return self._refining is not None
+        """True while a refinement dithers or steps (its error does not fall within a window),
+        and while the closed loop moves toward a fitted model's fixed point (it may first pass
+        shapes no better than the stall it left)."""
+        return self._refining is not None or self._resting is not None or self._identifying
 
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         poses = np.asarray(poses, float)
@@ -69,10 +88,21 @@ class Execution(Planner):
                     self._held = kept
                 else:  # it did not help: the closed loop takes the cable back from here
                     self.inner.reset(measured, poses)
+        if self._resting is not None:
+            try:
+                return self._resting.send(measured)
+            except StopIteration:
+                self._resting = None
         if self._held is not None:  # refined: hold the poses it kept
             return self._held.copy()
-        if self._final_stalled(measured, profile):
-            return self._start_refinement(measured, poses)
+        stalled = self._final_stall(measured, profile)
+        if stalled is not None:
+            self._identifying = False
+            if self._rounds_left > 0 and stalled > IDENTIFY_ABOVE_MM * 1e-3:
+                self._resting = self._rest_then_identify(measured, poses)
+                return next(self._resting)
+            elif self._refine_pending() and stalled > self.refine_above:
+                return self._start_refinement(measured, poses)
         if self._delegate or not self._stages:
             return self.inner.plan(measured, poses, profile)
         stage = self._stage_of(profile)
@@ -98,29 +128,85 @@ class Execution(Planner):
         self._track = None
         return self.inner.plan(measured, poses, target_profile)
 
-    def _final_stalled(self, measured: np.ndarray, profile: np.ndarray) -> bool:
-        """True once, in the runner's last stage (the desired shape) and after the closed loop
-        has taken over, the measured error has not bettered by 1 % for `REFINE_STEPS` control steps
-        while it is above `refine_mm` (and refinement is on and has not run)."""
-        if self._refined or self.refine.iterations <= 0 or self._desired is None:
-            return False
+    def _final_stall(self, measured: np.ndarray, profile: np.ndarray) -> float | None:
+        """The measured error (m) once, in the runner's last stage (the desired shape) and after
+        the closed loop has taken over, it has not bettered by 1 % for `REFINE_STEPS` control
+        steps; None before, and where no identification or refinement is left or running."""
+        pending = self._rounds_left > 0 or self._identifying or self._refine_pending()
+        if not pending or self._desired is None:
+            return None
         if not (profile is self._desired or np.array_equal(profile, self._desired)):
-            return False
+            return None
         if self._stages and not self._delegate and self._cursor <= len(self._internal) - 1:
-            return False  # still on the way: the closed loop has not taken over
+            return None  # still on the way: the closed loop has not taken over
         error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
         if error < 0.99 * self._best_closed:
             self._best_closed, self._closed_steps = error, 0
-            return False
+            return None
         self._closed_steps += 1
-        return self._closed_steps >= REFINE_STEPS and error > self.refine_above
+        return error if self._closed_steps >= REFINE_STEPS else None
+
+    def _refine_pending(self) -> bool:
+        return self.refine.iterations > 0 and not self._refined
+
+    def _rest_then_identify(self, measured: np.ndarray, poses: np.ndarray):
+        """Hold the poses until the cable rests, then :meth:`_identify`; a cable that does not
+        rest ends the identification (a generator of poses, like the refinement's)."""
+        self._rounds_left -= 1
+        self._best_closed, self._closed_steps = math.inf, 0
+        history = [measured]
+        window = max(1, round(REST_WINDOW_S / self.context.dt))
+        for _ in range(max(window, round(REST_MAX_S / self.context.dt))):
+            history.append((yield poses.copy()))
+            if len(history) > window:
+                moved = np.linalg.norm(history[-1] - history[-1 - window], axis=1).mean()
+                if moved < REST_MM * 1e-3:
+                    self._identify(history[-1], poses, (len(history) - 1) * self.context.dt)
+                    return
+        self._rounds_left = 0
+        self._diag["route_identified"].append(
+            {
+                "shapes": len(self._rest_shapes),
+                "kept": False,
+                "hold_s": REST_MAX_S,
+                "reason": "not at rest",
+            }
+        )
+
+    def _identify(self, measured: np.ndarray, poses: np.ndarray, hold_s: float) -> None:
+        """One round: the stalled shape joins the rest shapes, the model is fitted to them and,
+        where it predicts them better than the nominal model by `IDENTIFY_GAIN`, steers the
+        closed loop from here (:mod:`~mjcable.planners.route.identify`)."""
+        self._rest_shapes.append(np.array(measured, float))
+        self._rest_poses.append(np.array(poses, float))
+        fitted = fit_joint_model(self._rest_shapes, self.context.l_s)
+        nominal = prediction_error(self.model, self._rest_shapes, self._rest_poses)
+        error = (
+            math.inf
+            if fitted is None
+            else (prediction_error(fitted, self._rest_shapes, self._rest_poses))
+        )
+        kept = math.isfinite(error) and error <= IDENTIFY_GAIN * nominal
+        self._diag["route_identified"].append(
+            {
+                "shapes": len(self._rest_shapes),
+                "hold_s": round(hold_s, 3),
+                "nominal_mm": _mm(nominal),
+                "fitted_mm": _mm(error),  # None: no fit, or no equilibrium of it somewhere
+                "kept": kept,
+            }
+        )
+        if kept:
+            self.inner.model = fitted
+            self.inner.reset(measured, poses)
+            self._identifying = True
 
     def _start_refinement(self, measured: np.ndarray, poses: np.ndarray) -> np.ndarray:
         self._refined = True
         self._error_before_refining = float(np.linalg.norm(measured - self._desired, axis=1).mean())
         refiner = RelaxedNewton(
             self.context,
-            self.model,
+            self.inner.model,
             self.refine,
             self.search.scale,
             self._to_model,
@@ -243,3 +329,8 @@ class Execution(Planner):
         self._closed_stage = None
         self._replanned = True
         return True
+
+
+def _mm(metres: float) -> float | None:
+    """Metres as mm to 0.1 um for the diagnostics (JSON), None where not finite."""
+    return round(metres * 1e3, 4) if math.isfinite(metres) else None

@@ -63,6 +63,10 @@ class RoutePlanner(Execution):
       made 3 more successes and one failure on `mujoco`, 3 more on `mujoco-iiwa`, but runs
       whose closed loop had stalled 0.7-2.2 mm off ended 28-38 mm off (3 on `mujoco`, 2 with
       the arms).
+    - `identify_rounds` (4; 0: off): at most this many fits of the closed loop's model to the
+      shapes measured at rest (:mod:`~mjcable.planners.route.identify`), one at each stall of
+      the last stage's closed loop while its error is above
+      :data:`~mjcable.planners.route.execution.IDENTIFY_ABOVE_MM`; before any refinement.
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
       0.3) is as large as what it could gain.
@@ -100,6 +104,7 @@ class RoutePlanner(Execution):
         dither_mm: float = 5.0,
         dither_rad: float = 0.01,
         refine_s: float = 40.0,
+        identify_rounds: int = 4,
     ):
         _check_options(
             min_mode=min_mode,
@@ -125,6 +130,7 @@ class RoutePlanner(Execution):
             dither_mm=dither_mm,
             dither_rad=dither_rad,
             refine_s=refine_s,
+            identify_rounds=identify_rounds,
         )
         self.context = context
         self.model = ElasticaModel(context.n, context.l_s)
@@ -167,6 +173,7 @@ class RoutePlanner(Execution):
             leave_m=replan_mm * 1e-3,
         )
         self.refine_above = refine_mm * 1e-3
+        self.identify_rounds = int(identify_rounds)
         self._refine_seed = int(seed)
         self._reset_state()
 
@@ -196,6 +203,13 @@ class RoutePlanner(Execution):
         self._held: np.ndarray | None = None  # its poses, held once it has ended (if better)
         self._error_before_refining = math.inf
         self._best_closed, self._closed_steps = math.inf, 0  # the last stage's closed loop
+        # Shapes measured at rest and their commanded poses: the identification's data.
+        self._rest_shapes: list[np.ndarray] = []
+        self._rest_poses: list[np.ndarray] = []
+        self._rounds_left = self.identify_rounds
+        self._resting = None  # the hold before a fit while it runs
+        self._identifying = False  # a fitted model steers the closed loop, not yet stalled
+        self.inner.model = ElasticaModel(self.context.n, self.context.l_s)  # the nominal model
         self._diag: dict[str, Any] = {
             "route_plan_time_s": 0.0,
             "route_method": None,
@@ -205,6 +219,7 @@ class RoutePlanner(Execution):
             "route_replan_methods": [],
             "route_edges_checked": 0,
             "route_failures": [],
+            "route_identified": [],
         }
         self.checks.edges_checked = 0
 
@@ -213,6 +228,8 @@ class RoutePlanner(Execution):
         self._measured = np.asarray(measured, float).copy()
         self._poses = np.asarray(poses, float).copy()
         self.inner.reset(self._measured, self._poses)
+        self._rest_shapes.append(self._measured.copy())
+        self._rest_poses.append(self._poses.copy())
 
     def planned(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """The plan handed to the runner: (profile (N, 2), planned poses (2, 3)) per stage, the
@@ -343,6 +360,7 @@ def _check_options(
     dither_mm: Any,
     dither_rad: Any,
     refine_s: Any,
+    identify_rounds: Any,
 ) -> None:
     """ConfigError for the first option out of its range."""
     check_number("min_mode", min_mode, lower=0.0, strict=False)
@@ -372,6 +390,7 @@ def _check_options(
         ("seed", seed),
         ("max_replans", max_replans),
         ("refine_iterations", refine_iterations),
+        ("identify_rounds", identify_rounds),
     ):
         check_count(name, value)
     if final_options is not None and not isinstance(final_options, Mapping):
