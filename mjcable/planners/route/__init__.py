@@ -77,17 +77,17 @@ kept where their relaxed error is no larger (to 1 um) than the measured error it
 from; otherwise the
 closed loop takes the cable back from where it is.
 
-Identification (`identify_rounds`, 4 by default; 0 turns it off): where the last stage's closed loop stalls the
-same way more than 0.05 mm from the desired shape, the grippers hold still until the cable
-rests (its points move less than 0.01 mm in 0.5 s, within 4 s: a cable that does not, such as
-one creeping on a table with friction, ends the identification), and the closed loop's model is
-fitted to the shapes measured at rest so far (the initial one and each such stall): the joint
-weights and rest angles that make them equilibria (:mod:`~mjcable.planners.route.identify`;
-shape ratios only, no stiffness magnitude). A fit that predicts those shapes at least twice as
-well as the nominal model steers the closed loop from there; the planner is busy until it
-stalls again. A loop with the nominal Jacobian on a cable with scattered joints stops where the
-*model's* error gradient vanishes; with the fitted one, where the cable's does. Up to
-`identify_rounds` rounds, then any refinement.
+Identification (`identify_rounds`, 4 by default; 0 turns it off): where the last stage's
+closed loop stalls the same way more than 0.05 mm from the desired shape, the grippers hold
+still until the cable rests (its points move less than 0.01 mm in 0.5 s, within 4 s: a cable
+that does not, such as one creeping on a table with friction, ends the identification), and the
+closed loop's model is fitted to the shapes measured at rest so far (the initial one and each
+such stall): the joint weights and rest angles that make them equilibria
+(:mod:`~mjcable.planners.route.identify`; shape ratios only, no stiffness magnitude). A fit that
+predicts those shapes at least twice as well as the nominal model steers the closed loop from
+there; the planner is busy until it stalls again. A loop with the nominal Jacobian on a cable
+with scattered joints stops where the *model's* error gradient vanishes; with the fitted one,
+where the cable's does. Up to `identify_rounds` rounds, then any refinement.
 
 The modules: :mod:`~mjcable.planners.route.goal` (1), :mod:`~mjcable.planners.route.checks`
 (2, with :mod:`~mjcable.planners.route.follower`), :mod:`~mjcable.planners.route.search` (3),
