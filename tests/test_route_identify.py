@@ -41,7 +41,7 @@ def test_three_rest_shapes_identify_the_weights_and_predict_an_unseen_pose():
     nominal model misses it by millimetres."""
     truth = _scattered()
     eqs = _equilibria(truth)
-    fitted = fit_joint_model([eq.points for eq in eqs[:3]], LS)
+    fitted = fit_joint_model([eq.points for eq in eqs[:3]], POSES[:3], LS)
     assert fitted is not None
     assert np.abs(fitted.k - truth.k / truth.k.mean()).max() < 1e-3
     unseen = eqs[3]
@@ -53,7 +53,7 @@ def test_three_rest_shapes_identify_the_weights_and_predict_an_unseen_pose():
 
 def test_shapes_of_the_nominal_cable_fit_the_nominal_model():
     eqs = _equilibria(ElasticaModel(N, LS))
-    fitted = fit_joint_model([eq.points for eq in eqs], LS)
+    fitted = fit_joint_model([eq.points for eq in eqs], POSES, LS)
     assert np.abs(fitted.k - 1.0).max() < 1e-6
     assert np.abs(fitted.gamma0).max() < 1e-6
 
@@ -80,7 +80,7 @@ def test_a_fit_that_needs_a_vanishing_joint_is_refused():
     weights[3] = 0.01
     soft = ElasticaModel(N, LS, weights)
     eqs = _equilibria(soft)
-    assert fit_joint_model([eq.points for eq in eqs], LS) is None
+    assert fit_joint_model([eq.points for eq in eqs], POSES, LS) is None
 
 
 @pytest.mark.parametrize("value", [-1, 1.5, True])

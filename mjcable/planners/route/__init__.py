@@ -84,10 +84,13 @@ that does not, such as one creeping on a table with friction, ends the identific
 closed loop's model is fitted to the shapes measured at rest so far (the initial one and each
 such stall): the joint weights and rest angles that make them equilibria
 (:mod:`~mjcable.planners.route.identify`; shape ratios only, no stiffness magnitude). A fit that
-predicts those shapes at least twice as well as the nominal model steers the closed loop from
-there; the planner is busy until it stalls again. A loop with the nominal Jacobian on a cable
-with scattered joints stops where the *model's* error gradient vanishes; with the fitted one,
-where the cable's does. Up to `identify_rounds` rounds, then any refinement.
+predicts those shapes at least twice as well as the nominal model, and within 0.5 mm (mean),
+steers the closed loop from there, and the planner is busy until it stalls again. A fit refused,
+or a cable not at rest, ends the identification: the grippers hold where the loop stalled (a
+stalled loop kept going can drift into a snap), or any refinement starts. A loop with the
+nominal Jacobian on a cable with scattered joints stops where the *model's* error gradient
+vanishes; with the fitted one, where the cable's does. Up to `identify_rounds` rounds, then any
+refinement.
 
 The modules: :mod:`~mjcable.planners.route.goal` (1), :mod:`~mjcable.planners.route.checks`
 (2, with :mod:`~mjcable.planners.route.follower`), :mod:`~mjcable.planners.route.search` (3),

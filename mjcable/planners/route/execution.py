@@ -30,8 +30,13 @@ REFINE_STEPS = 20
 #: loop on a plant like its model ends at 0.01-0.03 mm.
 IDENTIFY_ABOVE_MM = 0.05
 #: A fitted model steers the closed loop only where it predicts the rest shapes (the largest
-#: mean point error) at most this fraction of the nominal model's error.
+#: mean point error) at most this fraction of the nominal model's error, and within
+#: `IDENTIFY_FIT_MM`: a model family that cannot describe the cable (a 20-capsule chain with
+#: second-order ends, measured at 10 points: fits 5-9 mm off, and one that steered by them
+#: snapped the cable, 28 mm) must not steer it; on a mass-spring cable with +-30 % scatter the
+#: first kept fits were 0.09 mm off at most (130 runs).
 IDENTIFY_GAIN = 0.5
+IDENTIFY_FIT_MM = 0.5
 #: A stalled shape is fitted only at rest: the grippers hold still until the measured points
 #: have moved less than `REST_MM` (mean, mm) over the last `REST_WINDOW_S` (s), for at most
 #: `REST_MAX_S` (s). The window outlasts half a period of the cable's ringing, whose turning
@@ -163,7 +168,6 @@ class Execution(Planner):
                 if moved < REST_MM * 1e-3:
                     self._identify(history[-1], poses, (len(history) - 1) * self.context.dt)
                     return
-        self._rounds_left = 0
         self._diag["route_identified"].append(
             {
                 "shapes": len(self._rest_shapes),
@@ -172,21 +176,23 @@ class Execution(Planner):
                 "reason": "not at rest",
             }
         )
+        self._end_identification(poses)
 
     def _identify(self, measured: np.ndarray, poses: np.ndarray, hold_s: float) -> None:
         """One round: the stalled shape joins the rest shapes, the model is fitted to them and,
-        where it predicts them better than the nominal model by `IDENTIFY_GAIN`, steers the
-        closed loop from here (:mod:`~mjcable.planners.route.identify`)."""
+        where it predicts them better than the nominal model by `IDENTIFY_GAIN` and within
+        `IDENTIFY_FIT_MM`, steers the closed loop from here
+        (:mod:`~mjcable.planners.route.identify`); a fit refused ends the identification."""
         self._rest_shapes.append(np.array(measured, float))
         self._rest_poses.append(np.array(poses, float))
-        fitted = fit_joint_model(self._rest_shapes, self.context.l_s)
+        fitted = fit_joint_model(self._rest_shapes, self._rest_poses, self.context.l_s)
         nominal = prediction_error(self.model, self._rest_shapes, self._rest_poses)
         error = (
             math.inf
             if fitted is None
             else (prediction_error(fitted, self._rest_shapes, self._rest_poses))
         )
-        kept = math.isfinite(error) and error <= IDENTIFY_GAIN * nominal
+        kept = error <= min(IDENTIFY_GAIN * nominal, IDENTIFY_FIT_MM * 1e-3)
         self._diag["route_identified"].append(
             {
                 "shapes": len(self._rest_shapes),
@@ -200,6 +206,17 @@ class Execution(Planner):
             self.inner.model = fitted
             self.inner.reset(measured, poses)
             self._identifying = True
+        else:
+            self._end_identification(poses)
+
+    def _end_identification(self, poses: np.ndarray) -> None:
+        """No fit to steer by (any more): hold the poses where the loop stalled, and the
+        runner's stall rule ends the stage. A stalled loop that is kept going can drift (seen on
+        the frictionless chain after a hold: 1.6 mm into a snap, 37 mm); a refinement, if on,
+        starts from here instead."""
+        self._rounds_left = 0
+        if not self._refine_pending():
+            self._held = np.array(poses, float)
 
     def _start_refinement(self, measured: np.ndarray, poses: np.ndarray) -> np.ndarray:
         self._refined = True

@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
-from mjcable.core.geometry import segment_angles
+from mjcable.core.geometry import segment_angles, wrap_angle_low
 
 #: Prior standard deviations of the fit: of each joint weight about 1, of each c_j = k_j gamma0_j
 #: about 0 (rad), and of an equation's residual (rad): a residual far below a joint angle lets the
@@ -44,18 +44,28 @@ RESIDUAL_SD = 1e-4
 MIN_WEIGHT = 0.05
 
 
-def fit_joint_model(shapes: Sequence[np.ndarray], l_s: float) -> ElasticaModel | None:
+def fit_joint_model(
+    shapes: Sequence[np.ndarray], poses: Sequence[np.ndarray], l_s: float
+) -> ElasticaModel | None:
     """The elastica with the joint weights (mean 1) and rest angles that make every shape in
-    `shapes` ((N, 2) points, each measured at rest) an equilibrium, in least squares with the
-    prior above; None where the fit gives a weight below MIN_WEIGHT."""
+    `shapes` ((N, 2) points, each measured at rest at the (2, 3) `poses` of the same index) an
+    equilibrium, in least squares with the prior above; None where the fit gives a weight below
+    MIN_WEIGHT.
+
+    The first and last segment angles are the poses' phi, as in the model, not the measured end
+    chords: on a cable whose measured points are not its nodes (a chain measured by arc length,
+    its end capsules half as long) they differ (seen: 0.09 rad), and a fit to the chords would
+    describe shapes the model, clamped at phi, never takes."""
     n = int(np.asarray(shapes[0]).shape[0])
     joints, count = n - 2, len(shapes)
     unknowns = 2 * joints + 2 * count
     rows = np.zeros(((n - 3) * count + 2 * joints, unknowns))
     rhs = np.zeros(rows.shape[0])
     free = np.arange(1, n - 2)
-    for s, points in enumerate(shapes):
+    for s, (points, g) in enumerate(zip(shapes, poses, strict=True)):
         theta = segment_angles(np.asarray(points, float))
+        for k, end in ((0, 0), (-1, 1)):  # phi on the measured chord's 2 pi sheet
+            theta[k] += wrap_angle_low(float(g[end][2]) - theta[k])
         bend = np.diff(theta)
         block = slice((n - 3) * s, (n - 3) * (s + 1))
         r = rows[block]
