@@ -79,15 +79,16 @@ closed loop takes the cable back from where it is.
 
 Identification (`identify_rounds`, 4 by default; 0 turns it off): where the last stage's
 closed loop stalls the same way more than 0.05 mm from the desired shape, the grippers hold
-still until the cable rests (its points move less than 0.01 mm in 0.5 s, within 4 s: a cable
-that does not, such as one creeping on a table with friction, ends the identification), and the
+still until the cable rests (its points move less than 0.01 mm in 0.5 s, within 4 s), and the
 closed loop's model is fitted to the shapes measured at rest so far (the initial one and each
 such stall): the joint weights and rest angles that make them equilibria
 (:mod:`~mjcable.planners.route.identify`; shape ratios only, no stiffness magnitude). A fit that
 predicts those shapes at least twice as well as the nominal model, and within 0.5 mm (mean),
-steers the closed loop from there, and the planner is busy until it stalls again. A fit refused,
-or a cable not at rest, ends the identification: the grippers hold where the loop stalled (a
-stalled loop kept going can drift into a snap), or any refinement starts. A loop with the
+steers the closed loop from there, and the planner is busy until it stalls again. A cable not
+at rest (one creeping on a table with friction) ends the identification and the loop goes on.
+A cable that neither the nominal model nor a fit predicts within 0.5 mm before any fit was kept
+(a finer chain) ends it too, and the grippers hold where the loop stalled (a stalled loop kept
+going after the hold drifted into a snap), or any refinement starts. A loop with the
 nominal Jacobian on a cable with scattered joints stops where the *model's* error gradient
 vanishes; with the fitted one, where the cable's does. Up to `identify_rounds` rounds, then any
 refinement.

@@ -156,7 +156,8 @@ class Execution(Planner):
 
     def _rest_then_identify(self, measured: np.ndarray, poses: np.ndarray):
         """Hold the poses until the cable rests, then :meth:`_identify`; a cable that does not
-        rest ends the identification (a generator of poses, like the refinement's)."""
+        rest ends the identification, and the loop goes on (a generator of poses, like the
+        refinement's)."""
         self._rounds_left -= 1
         self._best_closed, self._closed_steps = math.inf, 0
         history = [measured]
@@ -176,7 +177,10 @@ class Execution(Planner):
                 "reason": "not at rest",
             }
         )
-        self._end_identification(poses)
+        # No elastic equilibrium to fit (a table with friction): the loop goes on as it would
+        # have without the identification; holding here instead ended loops that were only slow
+        # (friction 0.1: 5 of 25 runs from below 1 mm to 1.0-1.9 mm).
+        self._rounds_left = 0
 
     def _identify(self, measured: np.ndarray, poses: np.ndarray, hold_s: float) -> None:
         """One round: the stalled shape joins the rest shapes, the model is fitted to them and,
@@ -206,12 +210,16 @@ class Execution(Planner):
             self.inner.model = fitted
             self.inner.reset(measured, poses)
             self._identifying = True
-        else:
+            self._fitted = True
+        elif not self._fitted and not nominal <= IDENTIFY_FIT_MM * 1e-3:
+            # Neither the nominal model nor a fit describes this cable (a finer chain): stop.
+            # Otherwise the model that steers is good enough, and the loop, maybe only slow
+            # (seen at 0.38 mm on a plant equal to the model), goes on.
             self._end_identification(poses)
 
     def _end_identification(self, poses: np.ndarray) -> None:
-        """No fit to steer by (any more): hold the poses where the loop stalled, and the
-        runner's stall rule ends the stage. A stalled loop that is kept going can drift (seen on
+        """No model to steer by: hold the poses where the loop stalled, and the runner's stall
+        rule ends the stage. A stalled loop that is kept going can drift (seen on
         the frictionless chain after a hold: 1.6 mm into a snap, 37 mm); a refinement, if on,
         starts from here instead."""
         self._rounds_left = 0

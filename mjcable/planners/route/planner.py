@@ -208,6 +208,7 @@ class RoutePlanner(Execution):
         self._rest_poses: list[np.ndarray] = []
         self._rounds_left = self.identify_rounds
         self._resting = None  # the hold before a fit while it runs
+        self._fitted = False  # a fit has been kept
         self._identifying = False  # a fitted model steers the closed loop, not yet stalled
         self.inner.model = ElasticaModel(self.context.n, self.context.l_s)  # the nominal model
         self._diag: dict[str, Any] = {
