@@ -112,24 +112,46 @@ def test_identification_brings_route_to_the_oracle_on_a_scattered_mass_spring_ca
 
 
 def test_a_cable_that_never_rests_ends_the_identification_after_one_hold():
-    """Measured with 0.5 mm noise the shape never stands still to 0.01 mm: the first hold
-    lasts its 4 s, fits nothing, and no further round is tried; the run still ends by the
-    runner's rules."""
+    """A quasi-static cable with scattered joints, measured with 0.02 mm noise: its end chords
+    are on the grippers (to the noise), its loop stalls above 0.05 mm, but the shape never
+    stands still to 0.01 mm: the first hold lasts its 4 s, fits nothing, and no further round
+    is tried; the run still ends by the runner's rules."""
     from conftest import QUASI_STATIC, TASKS
 
     from mjcable.core.task import load_task
+    from mjcable.experiments.batch import mismatch_with_seed
     from mjcable.perception import Perception
     from mjcable.runner import RunConfig, run_task
 
-    task = load_task(TASKS / "bideform-tc3.toml")
+    task = load_task(TASKS / "bideform-tc3.toml").with_mismatch(mismatch_with_seed(0))
     config = RunConfig(
         model=QUASI_STATIC,
         planner="route",
         planner_options={"identify_rounds": 3},
-        perception=Perception(noise_mm=0.5, seed=1),
+        perception=Perception(noise_mm=0.02, seed=1),
     )
     summary = run_task(task, config).summary
     assert summary["route_identified"] == [
         {"shapes": 1, "kept": False, "hold_s": 4.0, "reason": "not at rest"}
     ]
     assert summary["stage_ends"][-1]["end"] != "timeout"
+
+
+def test_a_cable_whose_end_chords_leave_the_grippers_is_not_identified():
+    """The fit assumes the model's clamp; a measured shape whose end chord is 0.05 rad off its
+    gripper's phi (as a chain measured between its nodes) turns the identification off."""
+    from mjcable.planners.route.identify import CLAMP_TOLERANCE, clamp_mismatch
+
+    context = PlannerContext(n=N, l_s=LS, dof=np.ones((2, 3), bool))
+    eq = ElasticaModel(N, LS).solve(POSES[0], np.linspace(0.4, -0.3, N - 1))
+    on = make_planner("route", context)
+    on.reset(eq.points, eq.poses)
+    assert clamp_mismatch(eq.points, eq.poses) < 1e-12
+    assert on.diagnostics()["route_identified"] == []
+    turned = eq.poses.copy()
+    turned[1, 2] += 0.05
+    assert clamp_mismatch(eq.points, turned) == pytest.approx(0.05) and 0.05 > CLAMP_TOLERANCE
+    off = make_planner("route", context)
+    off.reset(eq.points, turned)
+    (entry,) = off.diagnostics()["route_identified"]
+    assert not entry["kept"] and "0.050 rad off" in entry["reason"]

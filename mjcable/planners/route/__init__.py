@@ -77,8 +77,10 @@ kept where their relaxed error is no larger (to 1 um) than the measured error it
 from; otherwise the
 closed loop takes the cable back from where it is.
 
-Identification (`identify_rounds`, 4 by default; 0 turns it off): where the last stage's
-closed loop stalls the same way more than 0.05 mm from the desired shape, the grippers hold
+Identification (`identify_rounds`, 4 by default; 0 turns it off; only for a cable whose
+measured end chords lie along the grippers' phi at the start, within 0.01 rad, as the model's
+clamp does: not a MuJoCo chain, measured between its nodes, 0.04-0.3 rad off): where the last
+stage's closed loop stalls the same way more than 0.05 mm from the desired shape, the grippers hold
 still until the cable rests (its points move less than 0.01 mm in 0.5 s, within 4 s), and the
 closed loop's model is fitted to the shapes measured at rest so far (the initial one and each
 such stall): the joint weights and rest angles that make them equilibria

@@ -19,10 +19,11 @@ equations in least squares with a weak prior toward the nominal model (k = 1, ga
 fixes what the shapes leave open; only shape ratios are fitted, no stiffness magnitude.
 
 Checked on a mass-spring cable with +-30 % scatter: from its settled initial shape and two
-stalled shapes the fitted weights match the plant's to 1e-3 and the poses that the fitted model
-puts the cable at end at the plant statics' optimum. A fit is kept only where it predicts the
+stalled shapes the fitted weights match the plant's to 1e-3, and the closed loop steered by the
+fitted model ends at the plant statics' optimum. A fit is kept only where it predicts the
 measured shapes better than the nominal model (:func:`prediction_error`): on a plant the model
-cannot describe (friction, a finer chain, noise) the fit is checked before it steers anything.
+cannot describe (friction, noise) the fit is checked before it steers anything; a cable whose end
+chords do not lie along the grippers (:func:`clamp_mismatch`) is not fitted at all.
 """
 
 from __future__ import annotations
@@ -42,6 +43,11 @@ REST_SD = 0.05
 RESIDUAL_SD = 1e-4
 #: Fitted weights below this fraction of their mean are no cable: the fit is refused.
 MIN_WEIGHT = 0.05
+#: The fit assumes the model's clamp: the end segments along the grippers' phi. A cable whose
+#: measured end chords are farther off at rest (rad) is not of the model's family and is not
+#: fitted: a MuJoCo chain measured by arc length between its nodes is 0.04-0.3 rad off
+#: (20 capsules, either end treatment), the mass-spring cable exactly on.
+CLAMP_TOLERANCE = 0.01
 
 
 def fit_joint_model(
@@ -103,3 +109,12 @@ def prediction_error(
             return float("inf")
         worst = max(worst, float(np.linalg.norm(eq.points - points, axis=1).mean()))
     return worst
+
+
+def clamp_mismatch(points: np.ndarray, poses: np.ndarray) -> float:
+    """The larger angle (rad) between a measured shape's end chord and its gripper's phi."""
+    theta = segment_angles(np.asarray(points, float))
+    return max(
+        abs(float(wrap_angle_low(float(poses[0][2]) - theta[0]))),
+        abs(float(wrap_angle_low(float(poses[1][2]) - theta[-1]))),
+    )

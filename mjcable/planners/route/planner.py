@@ -21,6 +21,7 @@ from mjcable.planners.options import check_count, check_number
 from mjcable.planners.route.checks import EdgeChecker, Plan
 from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage
 from mjcable.planners.route.goal import goal_equilibrium
+from mjcable.planners.route.identify import CLAMP_TOLERANCE, clamp_mismatch
 from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
 from mjcable.planners.route.search import RouteSearch
 
@@ -231,6 +232,12 @@ class RoutePlanner(Execution):
         self.inner.reset(self._measured, self._poses)
         self._rest_shapes.append(self._measured.copy())
         self._rest_poses.append(self._poses.copy())
+        off = clamp_mismatch(self._measured, self._poses)
+        if self._rounds_left > 0 and off > CLAMP_TOLERANCE:
+            self._rounds_left = 0
+            self._diag["route_identified"].append(
+                {"kept": False, "reason": f"end chords {off:.3f} rad off the grippers' phi"}
+            )
 
     def planned(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """The plan handed to the runner: (profile (N, 2), planned poses (2, 3)) per stage, the
