@@ -155,3 +155,22 @@ def test_a_cable_whose_end_chords_leave_the_grippers_is_not_identified():
     off.reset(eq.points, turned)
     (entry,) = off.diagnostics()["route_identified"]
     assert not entry["kept"] and "0.050 rad off" in entry["reason"]
+
+
+def test_hidden_points_are_not_fitted():
+    """With a point occluded the shapes the planner sees are partly its own model's: the
+    identification ends at its first hold, fitting nothing."""
+    from conftest import QUASI_STATIC, TASKS
+
+    from mjcable.core.task import load_task
+    from mjcable.experiments.batch import mismatch_with_seed
+    from mjcable.perception import Perception
+    from mjcable.runner import RunConfig, run_task
+
+    task = load_task(TASKS / "bideform-tc3.toml").with_mismatch(mismatch_with_seed(0))
+    config = RunConfig(
+        model=QUASI_STATIC, planner="route", perception=Perception(occluded=1, seed=1)
+    )
+    entries = run_task(task, config).summary["route_identified"]
+    assert entries and not any(entry["kept"] for entry in entries)
+    assert entries[-1]["reason"] == "hidden points"

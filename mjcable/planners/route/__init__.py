@@ -87,7 +87,8 @@ such stall): the joint weights and rest angles that make them equilibria
 (:mod:`~mjcable.planners.route.identify`; shape ratios only, no stiffness magnitude). A fit that
 predicts those shapes at least twice as well as the nominal model, and within 0.5 mm (mean),
 steers the closed loop from there, and the planner is busy until it stalls again. A cable not
-at rest (one creeping on a table with friction) ends the identification and the loop goes on.
+at rest (one creeping on a table with friction), or hidden points (filled in by a model), end
+the identification and the loop goes on.
 A cable that neither the nominal model nor a fit predicts within 0.5 mm before any fit was kept
 (a finer chain) ends it too, and the grippers hold where the loop stalled (a stalled loop kept
 going after the hold drifted into a snap), or any refinement starts. A loop with the

@@ -38,11 +38,12 @@ IDENTIFY_ABOVE_MM = 0.05
 IDENTIFY_GAIN = 0.5
 IDENTIFY_FIT_MM = 0.5
 #: A stalled shape is fitted only at rest: the grippers hold still until the measured points
-#: have moved less than `REST_MM` (mean, mm) over the last `REST_WINDOW_S` (s), for at most
-#: `REST_MAX_S` (s). The window outlasts half a period of the cable's ringing, whose turning
-#: points a shorter one takes for rest (seen with 0.1 s: a shape 1.4 mm from the plant statics'
-#: equilibrium). A cable that has not come to rest by then is no elastic equilibrium to fit
-#: (seen on the table with friction: it crept 30 mm in four 5 s holds): the identification ends.
+#: have moved less than `REST_MM` (mean, mm) between two frames `REST_WINDOW_S` (s) apart, for at
+#: most `REST_MAX_S` (s). With 0.1 s a turning point of the cable's ringing passed for rest (a
+#: shape 1.4 mm from the plant statics' equilibrium); a ringing whose period divides the window
+#: would still pass, and then only the fit's own check (`IDENTIFY_FIT_MM`) stands guard. A cable
+#: that has not come to rest by then is no elastic equilibrium to fit (seen on the table with
+#: friction: it crept 30 mm in four 5 s holds): the identification ends.
 REST_MM = 0.01
 REST_WINDOW_S = 0.5
 REST_MAX_S = 4.0
@@ -66,6 +67,7 @@ class Execution(Planner):
         (a straight interpolation would cut the corners of a bent cable and, followed
         closed-loop, pull the real cable there); by interpolation before any model state."""
         missing = np.isnan(seen).any(axis=1)
+        self._hidden = self._hidden or bool(missing.any())
         model = self._track if self._track is not None else self.inner.eq
         if self._refining is not None and self._refiner.eq is not None:
             model = self._refiner.eq  # the inner planner is idle meanwhile
@@ -165,16 +167,20 @@ class Execution(Planner):
         for _ in range(max(window, round(REST_MAX_S / self.context.dt))):
             history.append((yield poses.copy()))
             if len(history) > window:
+                # Two frames a window apart: the mass-spring cable rings on at a few um for
+                # seconds, which a test of every frame in the window refused as motion.
                 moved = np.linalg.norm(history[-1] - history[-1 - window], axis=1).mean()
                 if moved < REST_MM * 1e-3:
                     self._identify(history[-1], poses, (len(history) - 1) * self.context.dt)
                     return
+                if self._hidden:  # points filled in by a model are no measurement to fit
+                    break
         self._diag["route_identified"].append(
             {
                 "shapes": len(self._rest_shapes),
                 "kept": False,
-                "hold_s": REST_MAX_S,
-                "reason": "not at rest",
+                "hold_s": round((len(history) - 1) * self.context.dt, 3),
+                "reason": "hidden points" if self._hidden else "not at rest",
             }
         )
         # No elastic equilibrium to fit (a table with friction): the loop goes on as it would
@@ -215,15 +221,16 @@ class Execution(Planner):
             # Neither the nominal model nor a fit describes this cable (a finer chain): stop.
             # Otherwise the model that steers is good enough, and the loop, maybe only slow
             # (seen at 0.38 mm on a plant equal to the model), goes on.
-            self._end_identification(poses)
+            self._end_identification(poses, measured)
 
-    def _end_identification(self, poses: np.ndarray) -> None:
+    def _end_identification(self, poses: np.ndarray, measured: np.ndarray) -> None:
         """No model to steer by: hold the poses where the loop stalled, and the runner's stall
         rule ends the stage. A stalled loop that is kept going can drift (seen on
-        the frictionless chain after a hold: 1.6 mm into a snap, 37 mm); a refinement, if on,
-        starts from here instead."""
+        the frictionless chain after a hold: 1.6 mm into a snap, 37 mm); a refinement, if on and
+        the error is above its `refine_mm`, starts at the next stall instead."""
         self._rounds_left = 0
-        if not self._refine_pending():
+        error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
+        if not (self._refine_pending() and error > self.refine_above):
             self._held = np.array(poses, float)
 
     def _start_refinement(self, measured: np.ndarray, poses: np.ndarray) -> np.ndarray:

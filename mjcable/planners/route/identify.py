@@ -13,10 +13,11 @@ seen 0.5-4.6 mm worse than the best the cable could reach. The elastica's equili
 for every free segment angle theta_i, with b_j = theta_{j+1} - theta_j the joint angles and mu the
 shape's own end force (two more unknowns per shape). A shape at rest gives N - 3 equations and two
 unknowns; the 2 (N - 2) weights and rest angles need three shapes or more, and a uniform scale of
-every k and a uniform rest angle change no shape (a clamped cable's joint angles sum to
-phi2 - phi1), so no number of shapes fixes them. :func:`fit_joint_model` solves the stacked
-equations in least squares with a weak prior toward the nominal model (k = 1, gamma0 = 0) that
-fixes what the shapes leave open; only shape ratios are fitted, no stiffness magnitude.
+every k changes no shape, nor does a uniform rest angle where the k are alike (a clamped cable's
+joint angles sum to phi2 - phi1), so no number of shapes fixes those. :func:`fit_joint_model`
+solves the stacked equations in least squares with a weak prior toward the nominal model
+(k = 1, gamma0 = 0) that fixes what the shapes leave open; only shape ratios are fitted, no
+stiffness magnitude.
 
 Checked on a mass-spring cable with +-30 % scatter: from its settled initial shape and two
 stalled shapes the fitted weights match the plant's to 1e-3, and the closed loop steered by the
@@ -28,6 +29,7 @@ chords do not lie along the grippers (:func:`clamp_mismatch`) is not fitted at a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -107,7 +109,10 @@ def prediction_error(
             eq = model.solve_from_points(np.asarray(g, float), np.asarray(points, float))
         except EquilibriumNotFound:
             return float("inf")
-        worst = max(worst, float(np.linalg.norm(eq.points - points, axis=1).mean()))
+        error = float(np.linalg.norm(eq.points - points, axis=1).mean())
+        if not math.isfinite(error):
+            return float("inf")
+        worst = max(worst, error)
     return worst
 
 

@@ -210,6 +210,7 @@ class RoutePlanner(Execution):
         self._rounds_left = self.identify_rounds
         self._resting = None  # the hold before a fit while it runs
         self._fitted = False  # a fit has been kept
+        self._hidden = False  # some measured point was occluded (filled in) this run
         self._identifying = False  # a fitted model steers the closed loop, not yet stalled
         self.inner.model = ElasticaModel(self.context.n, self.context.l_s)  # the nominal model
         self._diag: dict[str, Any] = {
