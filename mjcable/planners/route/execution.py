@@ -167,8 +167,9 @@ class Execution(Planner):
         for _ in range(max(window, round(REST_MAX_S / self.context.dt))):
             history.append((yield poses.copy()))
             if len(history) > window:
-                # Two frames a window apart: the mass-spring cable rings on at a few um for
-                # seconds, which a test of every frame in the window refused as motion.
+                # Two frames a window apart: requiring every frame of the window within REST_MM
+                # of the last, a stalled mass-spring cable never passed in 4 s (seen on a C-to-S
+                # with 30 % scatter, which then ended 2.64 mm off against 1.95).
                 moved = np.linalg.norm(history[-1] - history[-1 - window], axis=1).mean()
                 if moved < REST_MM * 1e-3:
                     self._identify(history[-1], poses, (len(history) - 1) * self.context.dt)
