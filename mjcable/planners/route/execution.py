@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjcable.cables.shape_model import EquilibriumNotFound
+from mjcable.core.metrics import point_errors
 from mjcable.planners.base import Planner
 from mjcable.planners.route.identify import fit_joint_model, prediction_error
 from mjcable.planners.route.refine import RelaxedNewton
@@ -146,12 +147,16 @@ class Execution(Planner):
             return None
         if self._stages and not self._delegate and self._cursor <= len(self._internal) - 1:
             return None  # still on the way: the closed loop has not taken over
-        error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
+        error = self._error(measured)
         if error < 0.99 * self._best_closed:
             self._best_closed, self._closed_steps = error, 0
             return None
         self._closed_steps += 1
         return error if self._closed_steps >= REFINE_STEPS else None
+
+    def _error(self, measured: np.ndarray) -> float:
+        """The measured shape's mean point distance to the desired shape, m."""
+        return float(point_errors(measured, self._desired).mean())
 
     def _refine_pending(self) -> bool:
         return self.refine.iterations > 0 and not self._refined
@@ -193,7 +198,8 @@ class Execution(Planner):
         """One round: the stalled shape joins the rest shapes, the model is fitted to them and,
         where it predicts them better than the nominal model by `IDENTIFY_GAIN` and within
         `IDENTIFY_FIT_MM`, steers the closed loop from here
-        (:mod:`~mjcable.planners.route.identify`); a fit refused ends the identification."""
+        (:mod:`~mjcable.planners.route.identify`). A fit refused ends the identification only
+        where no fit has been kept and the nominal model does not predict the shapes either."""
         self._rest_shapes.append(np.array(measured, float))
         self._rest_poses.append(np.array(poses, float))
         fitted = fit_joint_model(self._rest_shapes, self._rest_poses, self.context.l_s)
@@ -208,8 +214,8 @@ class Execution(Planner):
             {
                 "shapes": len(self._rest_shapes),
                 "hold_s": round(hold_s, 3),
-                "nominal_mm": _mm(nominal),
-                "fitted_mm": _mm(error),  # None: no fit, or no equilibrium of it somewhere
+                "nominal_mm": mm_or_none(nominal),
+                "fitted_mm": mm_or_none(error),  # None: no fit, or no equilibrium of it somewhere
                 "kept": kept,
             }
         )
@@ -230,13 +236,13 @@ class Execution(Planner):
         the frictionless chain after a hold: 1.6 mm into a snap, 37 mm); a refinement, if on and
         the error is above its `refine_mm`, starts at the next stall instead."""
         self._rounds_left = 0
-        error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
+        error = self._error(measured)
         if not (self._refine_pending() and error > self.refine_above):
             self._held = np.array(poses, float)
 
     def _start_refinement(self, measured: np.ndarray, poses: np.ndarray) -> np.ndarray:
         self._refined = True
-        self._error_before_refining = float(np.linalg.norm(measured - self._desired, axis=1).mean())
+        self._error_before_refining = self._error(measured)
         refiner = RelaxedNewton(
             self.context,
             self.inner.model,
@@ -283,7 +289,7 @@ class Execution(Planner):
         are not its best, the closed loop has to find them, and the runner ends a last stage
         that makes no progress for 1 s). Not while the cable may have left the planned branch:
         the replan test decides that first."""
-        error = float(np.linalg.norm(measured - self._desired, axis=1).mean())
+        error = self._error(measured)
         if not self._on_branch:  # maybe off the planned branch: the replan test decides first
             self._no_better = 0
         elif error < self._best_final:
@@ -364,6 +370,6 @@ class Execution(Planner):
         return True
 
 
-def _mm(metres: float) -> float | None:
+def mm_or_none(metres: float) -> float | None:
     """Metres as mm to 0.1 um for the diagnostics (JSON), None where not finite."""
     return round(metres * 1e3, 4) if math.isfinite(metres) else None

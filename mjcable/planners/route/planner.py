@@ -19,7 +19,7 @@ from mjcable.planners import PlannerContext
 from mjcable.planners.equilibrium import EquilibriumPlanner
 from mjcable.planners.options import check_count, check_number
 from mjcable.planners.route.checks import EdgeChecker, Plan
-from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage
+from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage, mm_or_none
 from mjcable.planners.route.goal import goal_equilibrium
 from mjcable.planners.route.identify import CLAMP_TOLERANCE, clamp_mismatch
 from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
@@ -250,7 +250,7 @@ class RoutePlanner(Execution):
         # The measured error where the refinement started, and its relaxed errors (the last
         # is that of the poses it kept), mm.
         self._diag["route_refine_start_mm"] = (
-            round(self._error_before_refining * 1e3, 4) if self._refiner else None
+            mm_or_none(self._error_before_refining) if self._refiner else None
         )
         self._diag["route_refined_mm"] = (
             [round(e, 4) for e in self._refiner.errors_mm] if self._refiner else []
