@@ -144,3 +144,50 @@ def test_box_lsq_gives_the_bits_of_the_plain_formulation(rng):
         assert x.tobytes() == _reference_box_lsq(a, b, lo, hi, reg).tobytes()
         active += bool(np.any((x == lo) | (x == hi)))
     assert active > 100
+
+
+def _drifting_problems(rng, count):
+    """A sequence of problems as a planner's control steps make them: the same size and bounds,
+    the matrix and the target drifting a little from one to the next, many bounds active."""
+    n = 6
+    a = np.asfortranarray(rng.normal(size=(20, n)))
+    b = 3.0 * rng.normal(size=20)
+    lo, hi = -np.ones(n), np.ones(n)
+    for _ in range(count):
+        a = np.asfortranarray(a + 0.02 * rng.normal(size=a.shape))
+        b = b + 0.3 * rng.normal(size=b.shape)
+        yield a, b, lo, hi
+
+
+def test_a_remembered_active_set_changes_no_bit_of_the_answer(rng):
+    from mjcable.planners.boxls import ActiveSetMemory
+
+    memory = ActiveSetMemory()
+    held = 0
+    for a, b, lo, hi in _drifting_problems(rng, 400):
+        guess = memory.held
+        x = box_lsq(a, b, lo, hi, 1e-3, memory)
+        assert x.tobytes() == box_lsq(a, b, lo, hi, 1e-3).tobytes()
+        held += guess is not None and any(guess)
+    assert held > 200  # most steps started from a remembered set with some bound held
+
+
+def test_a_wrong_remembered_active_set_is_not_taken(rng):
+    from mjcable.planners.boxls import ActiveSetMemory
+
+    wrong = 0
+    for _ in range(200):
+        n = int(rng.integers(1, 7))
+        a = rng.normal(size=(int(rng.integers(n, 14)), n))
+        b = 3.0 * rng.normal(size=a.shape[0])
+        lo, hi = -rng.uniform(0.05, 1, n), rng.uniform(0.05, 1, n)
+        memory = ActiveSetMemory()
+        memory.held = rng.integers(-1, 2, n).tolist()  # any guess at all
+        guess = list(memory.held)
+        x = box_lsq(a, b, lo, hi, 1e-3, memory)
+        ref = _brute_force(a, b, lo, hi, 1e-3)
+        assert np.abs(x - ref).max() < 1e-9
+        truth = ((ref >= hi - 1e-12).astype(int) - (ref <= lo + 1e-12).astype(int)).tolist()
+        wrong += guess != truth
+        assert memory.held == truth  # and the memory now holds the answer's bounds
+    assert wrong > 150  # most guesses were wrong, and none was taken

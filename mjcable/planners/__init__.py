@@ -15,13 +15,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError
 from mjcable.planners.base import Planner
+
+if TYPE_CHECKING:  # scipy.linalg, which boxls imports, is slow to import
+    from mjcable.planners.boxls import ActiveSetMemory
 
 PLANNERS: dict[str, str] = {
     "paper": "mjcable.planners.paper:PaperPlanner",
@@ -110,14 +113,22 @@ def check_planner_options(name: str, options: dict[str, Any]) -> None:
 _box_lsq = None  # mjcable.planners.boxls.box_lsq, once bounded_step has run
 
 
-def bounded_step(context: PlannerContext, jac: np.ndarray, residual: np.ndarray, reg: float):
+def bounded_step(
+    context: PlannerContext,
+    jac: np.ndarray,
+    residual: np.ndarray,
+    reg: float,
+    memory: ActiveSetMemory | None = None,
+) -> np.ndarray:
     """Shared per-step problem over the free pose coordinates, |dg| <= eta * dt:
 
         min ||residual + J dg||^2 + reg * mean(diag(Js^T Js)) ||x||^2,   x = dg / (eta dt),
 
     i.e. a Levenberg-Marquardt damping `reg`, relative to the Jacobian Js in units of one
     step's bound, so metres and radians are weighed alike. `jac` is (rows, 6). Returns dg as
-    (2, 3)."""
+    (2, 3). A planner that solves this every control step passes its own `memory` (one per
+    kind of problem it solves): the solver then starts from the bounds the last step held,
+    which changes the time taken, not the answer."""
     global _box_lsq
     if _box_lsq is None:  # imported on first use: scipy.linalg is slow to import
         from mjcable.planners.boxls import box_lsq as _box_lsq
@@ -131,7 +142,7 @@ def bounded_step(context: PlannerContext, jac: np.ndarray, residual: np.ndarray,
         scaled = jac[:, free] * bound
     columns = np.add.reduce(scaled * scaled, axis=0)  # np.sum(..., axis=0)
     damping = reg * (float(columns.sum()) / columns.size)  # their mean
-    x = bound * _box_lsq(scaled, -residual, minus_ones, ones, damping)
+    x = bound * _box_lsq(scaled, -residual, minus_ones, ones, damping, memory)
     if free is None:
         return x.reshape(2, 3)
     dg = np.zeros(6)

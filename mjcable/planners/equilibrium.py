@@ -32,6 +32,7 @@ from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNo
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.planners.base import Planner
+from mjcable.planners.boxls import ActiveSetMemory
 from mjcable.planners.options import check_number
 
 
@@ -66,6 +67,9 @@ class EquilibriumPlanner(Planner):
             raise ConfigError(f"planner far_mm: expected a number > 0, got {far_mm}")
         self.gain, self.far_gain, self.far = gain, far_gain, far_mm * 1e-3
         self.reg = reg
+        # One per problem solved each step: the step, and the step with the stretch held.
+        self._bounds_held = ActiveSetMemory()
+        self._bounds_held_taut = ActiveSetMemory()
         self.eq: Equilibrium | None = None
         self.resyncs = 0
 
@@ -118,12 +122,12 @@ class EquilibriumPlanner(Planner):
         distances = np.sqrt((error * error).sum(axis=1))  # np.linalg.norm(axis=1), cheaper
         closeness = min(1.0, float(distances.sum()) / distances.size / self.far)
         residual = (self.gain + (self.far_gain - self.gain) * closeness) * error.ravel()
-        dg = bounded_step(self.context, jac, residual, self.reg)
+        dg = bounded_step(self.context, jac, residual, self.reg, self._bounds_held)
         stretch = self.model.stretch(eq)
         if stretch + dstretch @ dg.ravel() > self.max_stretch:
             # The step would pull a taut cable: hold the predicted stretch at the limit instead.
             weight = 1e3 * np.sqrt(self.context.n)
             jac = np.vstack([jac, weight * dstretch])
             residual = np.append(residual, weight * (stretch - self.max_stretch))
-            dg = bounded_step(self.context, jac, residual, self.reg)
+            dg = bounded_step(self.context, jac, residual, self.reg, self._bounds_held_taut)
         return poses + dg

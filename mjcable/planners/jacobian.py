@@ -60,6 +60,7 @@ import numpy as np
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.planners.base import Planner
+from mjcable.planners.boxls import ActiveSetMemory
 
 
 class JacobianPlanner(Planner):
@@ -126,6 +127,9 @@ class JacobianPlanner(Planner):
         self.steady_steps, self.steady_tol = int(steady_steps), float(steady_tol)
         self.gain, self.far_gain, self.far = float(gain), float(far_gain), far_mm * 1e-3
         self.reg = float(reg)
+        # One per problem solved each step: the step, and the step with limit rows added.
+        self._bounds_held = ActiveSetMemory()
+        self._bounds_held_limited = ActiveSetMemory()
         self.refresh = refresh_mm * 1e-3
         self.refresh_hold = int(refresh_hold)
         length = context.l_s * (context.n - 1)
@@ -250,7 +254,7 @@ class JacobianPlanner(Planner):
         closeness = min(1.0, float(np.linalg.norm(error, axis=1).mean()) / self.far)
         residual = (self.gain + (self.far_gain - self.gain) * closeness) * error.ravel()
         jac = self.jacobian
-        dg = bounded_step(self.context, jac, residual, self.reg)
+        dg = bounded_step(self.context, jac, residual, self.reg, self._bounds_held)
         # The limits (module docstring, 5.): each one the step would break becomes a stiff row.
         limits = [
             (*_span(poses.ravel()), self.max_span),
@@ -274,7 +278,13 @@ class JacobianPlanner(Planner):
             scale = _column_scale(augmented[:, self.free] * self.bound[self.free])
             reg = self.reg * _column_scale(self.jac_scaled) / max(scale, 1e-300)
             excess = [weight * (limits[k][0] - limits[k][2]) for k in active]
-            dg = bounded_step(self.context, augmented, np.append(residual, excess), reg)
+            dg = bounded_step(
+                self.context,
+                augmented,
+                np.append(residual, excess),
+                reg,
+                self._bounds_held_limited,
+            )
         return poses + dg
 
     def _explore_step(self, poses: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ import numpy as np
 
 from mjcable.planners import PlannerContext, bounded_step
 from mjcable.planners.base import Planner
+from mjcable.planners.boxls import ActiveSetMemory
 from mjcable.planners.options import check_count, check_number
 
 
@@ -29,6 +30,7 @@ class PaperPlanner(Planner):
         self.context = context
         self.iterations = iterations
         self.reg = reg
+        self._bounds_held = ActiveSetMemory()
         self._ls = float(context.l_s)
         self._sq, self._sa = float(np.sqrt(context.q)), float(np.sqrt(context.alpha))
         self._bound = context.step_bound
@@ -76,6 +78,6 @@ class PaperPlanner(Planner):
             r, jac = self._residual(g, measured, profile)
             # Stay in the box around the *commanded* poses: shift the residual to dg = g - poses.
             offset = (g - poses).ravel()
-            step = bounded_step(self.context, jac, r - jac @ offset, self.reg)
+            step = bounded_step(self.context, jac, r - jac @ offset, self.reg, self._bounds_held)
             g = poses + step.clip(nbound, bound)
         return g
