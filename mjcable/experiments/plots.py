@@ -78,7 +78,8 @@ class _RunFigure:
             ax.legend(handles=shown, fontsize=8, loc=legend_loc)
         elif ax.get_legend() is not None:
             ax.get_legend().remove()
-        self.fig.savefig(path, dpi=110)
+        # zlib level 1: a tenth of the figure's time saved for 8 % more bytes than level 6
+        self.fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
 
 
 _RUN_FIGURES: dict[str, _RunFigure] = {}
