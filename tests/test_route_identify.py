@@ -111,11 +111,12 @@ def test_identification_brings_route_to_the_oracle_on_a_scattered_mass_spring_ca
     assert summary["e_mean_mm"] <= oracle + 0.2
 
 
-def test_a_cable_that_never_rests_ends_the_identification_after_one_hold():
+def test_a_cable_that_never_rests_ends_the_identification_after_two_holds():
     """A quasi-static cable with scattered joints, measured with 0.02 mm noise: its end chords
     are on the grippers (to the noise), its loop stalls above 0.05 mm, but the shape never
-    stands still to 0.01 mm: the first hold lasts its 4 s, fits nothing, and no further round
-    is tried; the run still ends by the runner's rules."""
+    stands still to 0.01 mm: the first hold lasts its 4 s and fits nothing, the loop goes on,
+    the next stall's hold does the same, and no third round is tried though one is left; the
+    run still ends by the runner's rules."""
     from conftest import QUASI_STATIC, TASKS
 
     from mjcable.core.task import load_task
@@ -131,7 +132,7 @@ def test_a_cable_that_never_rests_ends_the_identification_after_one_hold():
         perception=Perception(noise_mm=0.02, seed=1),
     )
     summary = run_task(task, config).summary
-    assert summary["route_identified"] == [
+    assert summary["route_identified"] == 2 * [
         {"shapes": 1, "kept": False, "hold_s": 4.0, "reason": "not at rest"}
     ]
     assert summary["stage_ends"][-1]["end"] != "timeout"
@@ -174,3 +175,32 @@ def test_hidden_points_are_not_fitted():
     entries = run_task(task, config).summary["route_identified"]
     assert entries and not any(entry["kept"] for entry in entries)
     assert entries[-1]["reason"] == "hidden points"
+
+
+def test_one_hold_without_rest_leaves_the_next_stall_its_round():
+    """A hold through which the cable moves (drifting 0.1 mm/s) fits nothing, and the next
+    stall's hold still fits the shapes; only two such holds in a row end the identification
+    with rounds left. The holds are driven with measured shapes given here."""
+    eqs = _equilibria(_scattered())
+    context = PlannerContext(n=N, l_s=LS, dof=np.ones((2, 3), bool))
+    planner = make_planner("route", context, identify_rounds=5)
+    planner.reset(eqs[0].points, eqs[0].poses)
+    frames = round(4.0 / context.dt) + 1  # more than the longest hold
+
+    def hold(eq, drift_m_per_s: float) -> dict:
+        shapes = (eq.points + [drift_m_per_s * k * context.dt, 0.0] for k in range(frames))
+        manoeuvre = planner._rest_then_identify(next(shapes), eq.poses)
+        assert np.array_equal(next(manoeuvre), eq.poses)  # the grippers hold still
+        with pytest.raises(StopIteration):
+            for shape in shapes:
+                manoeuvre.send(shape)
+        return planner.diagnostics()["route_identified"][-1]
+
+    assert hold(eqs[1], 1e-4)["reason"] == "not at rest"
+    assert planner._rounds_left == 4
+    rested = hold(eqs[1], 0.0)
+    assert rested["kept"] and rested["shapes"] == 2
+    assert hold(eqs[2], 1e-4)["reason"] == "not at rest"
+    assert planner._rounds_left == 2  # one without rest alone: the rounds go on
+    assert hold(eqs[2], 1e-4)["reason"] == "not at rest"
+    assert planner._rounds_left == 0  # two in a row: the identification ends

@@ -162,9 +162,9 @@ class Execution(Planner):
         return self.refine.iterations > 0 and not self._refined
 
     def _rest_then_identify(self, measured: np.ndarray, poses: np.ndarray):
-        """Hold the poses until the cable rests, then :meth:`_identify`; a cable that does not
-        rest ends the identification, and the loop goes on (a generator of poses, like the
-        refinement's)."""
+        """Hold the poses until the cable rests, then :meth:`_identify`; where it does not rest
+        within `REST_MAX_S` the loop goes on, and a second such hold in a row ends the
+        identification (a generator of poses, like the refinement's)."""
         self._rounds_left -= 1
         self._best_closed, self._closed_steps = math.inf, 0
         history = [measured]
@@ -177,6 +177,7 @@ class Execution(Planner):
                 # with 30 % scatter, which then ended 2.64 mm off against 1.95).
                 moved = np.linalg.norm(history[-1] - history[-1 - window], axis=1).mean()
                 if moved < REST_MM * 1e-3:
+                    self._restless = False
                     self._identify(history[-1], poses, (len(history) - 1) * self.context.dt)
                     return
                 if self._hidden:  # points filled in by a model are no measurement to fit
@@ -189,10 +190,13 @@ class Execution(Planner):
                 "reason": "hidden points" if self._hidden else "not at rest",
             }
         )
-        # No elastic equilibrium to fit (a table with friction): the loop goes on as it would
-        # have without the identification; holding here instead ended loops that were only slow
-        # (friction 0.1: 5 of 25 runs from below 1 mm to 1.0-1.9 mm).
-        self._rounds_left = 0
+        # The loop goes on as it would have without this round. One hold without rest may be a
+        # cable still ringing after a snap (seen for 4 s on a C-to-S at 30 % scatter, which
+        # rested at the next stall): the next stall tries again while rounds are left. A second
+        # in a row (a cable on a table that creeps, a noisy sensor) or hidden points end it.
+        if self._hidden or self._restless:
+            self._rounds_left = 0
+        self._restless = True
 
     def _identify(self, measured: np.ndarray, poses: np.ndarray, hold_s: float) -> None:
         """One round: the stalled shape joins the rest shapes, the model is fitted to them and,

@@ -209,6 +209,7 @@ class RoutePlanner(Execution):
         self._rest_poses: list[np.ndarray] = []
         self._rounds_left = self.identify_rounds
         self._resting = None  # the hold before a fit while it runs
+        self._restless = False  # the last hold ended without the cable at rest
         self._fitted = False  # a fit has been kept
         self._hidden = False  # some measured point was occluded (filled in) this run
         self._identifying = False  # a fitted model steers the closed loop, not yet stalled
