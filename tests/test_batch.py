@@ -174,6 +174,12 @@ def test_reproduce_writes_the_report(tmp_path):
     ui = [r for r in results if r["task"] == "uideform-tc2"]
     assert all(not r["success"] and r["best_reachable"]["e_mean_mm"] > 10 for r in ui)
     assert "expected: the desired shape breaks the setup's clamp" in report
+    # The report's figures, drawn by two forked workers, are the bytes one process draws.
+    from mjcable.experiments.batch_report import figures
+
+    drawn = {path.name: path.read_bytes() for path in out.glob("*.png")}
+    names = figures(out, results, workers=1)
+    assert len(names) >= 4 and all((out / name).read_bytes() == drawn[name] for name in names)
 
 
 @pytest.mark.parametrize(

@@ -238,7 +238,7 @@ def _batch(args, models: list[str], title: str, compare: bool) -> int:
             _mismatch(args) if args.mismatch else None,
             compare,
         ),
-        figures=report.figures(args.out, results),
+        figures=report.figures(args.out, results, args.jobs),
     )
     write_text_atomic(args.out / "report.md", markdown)
     failed = sum(1 for r in results if not r.get("success"))

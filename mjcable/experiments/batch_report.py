@@ -99,12 +99,31 @@ def write_tables(out_dir: Path, results: list[dict[str, Any]]) -> None:
     write_text_atomic(out_dir / "results.json", json.dumps(slim, indent=1, allow_nan=True))
 
 
-def _save_figure(out_dir: Path, name: str, plot, *args: Any) -> str:
-    """Draw a figure with `plot(file, *args)` and write it to out_dir/name atomically."""
+def _draw(plot, *args: Any) -> bytes:
+    """The PNG that `plot(file, *args)` draws."""
     buffer = io.BytesIO()
     plot(buffer, *args)
-    write_bytes_atomic(out_dir / name, buffer.getvalue())
-    return name
+    return buffer.getvalue()
+
+
+def _draw_star(spec: tuple[str, Any, tuple]) -> bytes:
+    _, plot, args = spec
+    return _draw(plot, *args)
+
+
+def _draw_all(specs: list[tuple[str, Any, tuple]], workers: int) -> list[bytes]:
+    """Every figure of `specs` ((name, plot, args) each), `workers` at a time in forked
+    processes where processes fork (cheap: matplotlib is loaded already), else one by one.
+    They are the serial tail of a batch: 3.3 s for reproduce's seven, on a loaded 2-core
+    machine."""
+    import multiprocessing
+
+    if workers <= 1 or len(specs) < 2 or multiprocessing.get_start_method() != "fork":
+        return [_draw_star(spec) for spec in specs]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(specs))) as pool:
+        return list(pool.map(_draw_star, specs))
 
 
 def _metric_cells(r: dict[str, Any] | None) -> list[str]:
@@ -254,9 +273,17 @@ def _errors(r: dict[str, Any]) -> list[float]:
     return list(r.get("point_errors_mm") or [])
 
 
-def figures(out_dir: Path, results: list[dict[str, Any]]) -> list[str]:
-    """Box plots and shape grids; returns the file names written."""
-    written = []
+def figures(out_dir: Path, results: list[dict[str, Any]], workers: int = 1) -> list[str]:
+    """Box plots and shape grids, drawn `workers` at a time; returns the file names written."""
+    specs = _figure_specs(out_dir, results)
+    for (name, _, _), image in zip(specs, _draw_all(specs, workers), strict=True):
+        write_bytes_atomic(out_dir / name, image)
+    return [name for name, _, _ in specs]
+
+
+def _figure_specs(out_dir: Path, results: list[dict[str, Any]]) -> list[tuple[str, Any, tuple]]:
+    """What :func:`figures` draws: (file name, plot function, its arguments after the file)."""
+    specs: list[tuple[str, Any, tuple]] = []
     models = sorted({r.get("model") for r in results})
     planners = sorted({r.get("planner") for r in results})
     for mismatch in sorted({bool(r.get("mismatch")) for r in results}):
@@ -279,14 +306,8 @@ def figures(out_dir: Path, results: list[dict[str, Any]]) -> list[str]:
                             groups[f"TC{tc}"][setup] = _errors(r)
                 if groups:
                     name = safe_name(f"box_fig7_{model}_{planner}{suffix}") + ".png"
-                    _save_figure(
-                        out_dir,
-                        name,
-                        plot_boxes,
-                        dict(groups),
-                        f"Fig. 7: point errors, {model}, {planner}{suffix}",
-                    )
-                    written.append(name)
+                    title = f"Fig. 7: point errors, {model}, {planner}{suffix}"
+                    specs.append((name, plot_boxes, (dict(groups), title)))
                 groups = defaultdict(dict)
                 for tc in range(1, 7):
                     r = rs.get(f"bmdeform-tc{tc}")
@@ -294,14 +315,8 @@ def figures(out_dir: Path, results: list[dict[str, Any]]) -> list[str]:
                         groups[f"TC{tc}"]["BMDeform"] = _errors(r)
                 if groups:
                     name = safe_name(f"box_fig10_{model}_{planner}{suffix}") + ".png"
-                    _save_figure(
-                        out_dir,
-                        name,
-                        plot_boxes,
-                        dict(groups),
-                        f"Fig. 10: point errors, BMDeform, {model}, {planner}{suffix}",
-                    )
-                    written.append(name)
+                    title = f"Fig. 10: point errors, BMDeform, {model}, {planner}{suffix}"
+                    specs.append((name, plot_boxes, (dict(groups), title)))
         # Shape grids: per setup, all models and planners' final shapes on one panel per task.
         for setup in ("UIDeform", "BIDeform", "BMDeform"):
             panels = []
@@ -324,11 +339,8 @@ def figures(out_dir: Path, results: list[dict[str, Any]]) -> list[str]:
                 )
             if panels:
                 name = f"shapes_{setup.lower()}{suffix}.png"
-                _save_figure(
-                    out_dir, name, plot_shape_grid, panels, f"{setup}: final shapes{suffix}"
-                )
-                written.append(name)
-    return written
+                specs.append((name, plot_shape_grid, (panels, f"{setup}: final shapes{suffix}")))
+    return specs
 
 
 def _profiles(out_dir: Path, summary: dict[str, Any]) -> list[np.ndarray]:
