@@ -191,3 +191,17 @@ def test_a_wrong_remembered_active_set_is_not_taken(rng):
         wrong += guess != truth
         assert memory.held == truth  # and the memory now holds the answer's bounds
     assert wrong > 150  # most guesses were wrong, and none was taken
+
+
+def test_a_remembered_active_set_hides_no_nan():
+    """A problem with a NaN in it gives NaN whatever the memory holds (the runner then ends the
+    run with a reason), never the remembered bounds."""
+    from mjcable.planners.boxls import ActiveSetMemory
+
+    a = np.ones((10, 6))
+    a[3, 2] = np.nan
+    lo, hi = -np.ones(6), np.ones(6)
+    for guess in ([1] * 6, [1, 0, 1, 1, 1, 1], [-1] * 6):
+        memory = ActiveSetMemory()
+        memory.held = guess
+        assert np.isnan(box_lsq(a, np.ones(10), lo, hi, 1e-3, memory)).all()

@@ -101,7 +101,7 @@ def _try_held(
             x[i] = sol[j]
     grad = (hess @ np.array(x) - rhs).tolist()  # KKT: at lo need grad >= 0, at hi <= 0
     most = max(-grad[i] if signs[i] < 0 else grad[i] for i in held)
-    if most > 1e-15 * (1.0 + float(np.abs(hess).max())):
+    if not most <= 1e-15 * (1.0 + float(np.abs(hess).max())):  # NaN too: the cold start shows it
         return None
     return np.array(x)
 
