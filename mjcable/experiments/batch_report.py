@@ -115,7 +115,7 @@ def _draw_all(specs: list[tuple[str, Any, tuple]], workers: int) -> list[bytes]:
     """Every figure of `specs` ((name, plot, args) each), `workers` at a time in forked
     processes where processes fork (cheap: matplotlib is loaded already), else one by one.
     They are the serial tail of a batch: 3.3 s for reproduce's seven, on a loaded 2-core
-    machine."""
+    machine (a scratch timing)."""
     import multiprocessing
 
     if workers <= 1 or len(specs) < 2 or multiprocessing.get_start_method() != "fork":

@@ -9,7 +9,8 @@ on most control steps it lies inside the box and is the answer.
 
 A planner solves one such problem per control step, and consecutive ones differ little: an
 :class:`ActiveSetMemory` passed along makes the solver try the last solution's bounds first
-(the same bounds on 98 % of the steps of `mjcable reproduce` that hit any). That guess is
+(the same bounds on 98 % of the steps of `mjcable reproduce` that hit any, counted with a
+scratch recording of its problems). That guess is
 accepted only where it is feasible and satisfies the KKT conditions, so the answer is the one
 the cold start finds (the minimiser is unique where the damping makes the problem strictly
 convex), computed by the very same final solve.

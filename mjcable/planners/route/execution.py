@@ -44,7 +44,8 @@ IDENTIFY_FIT_MM = 0.5
 #: shape 1.4 mm from the plant statics' equilibrium); a ringing whose period divides the window
 #: would still pass, and then only the fit's own check (`IDENTIFY_FIT_MM`) stands guard. A cable
 #: that has not come to rest by then is no elastic equilibrium to fit (seen on the table with
-#: friction: it crept 30 mm in four 5 s holds): the identification ends.
+#: friction: it crept 30 mm in four 5 s holds): that round fits nothing, and a second such
+#: round in a row ends the identification (see `_rest_then_identify`).
 REST_MM = 0.01
 REST_WINDOW_S = 0.5
 REST_MAX_S = 4.0
