@@ -30,13 +30,19 @@ def _brute_force(a, b, lo, hi, reg):
     return best_x
 
 
+def _random_problem(rng, largest_n):
+    """A random bounded problem (a, b, lo, hi) with 1..largest_n unknowns, x = 0 feasible."""
+    n = int(rng.integers(1, largest_n + 1))
+    a = rng.normal(size=(int(rng.integers(n, 14)), n))
+    b = 3.0 * rng.normal(size=a.shape[0])
+    lo, hi = -rng.uniform(0.05, 1, n), rng.uniform(0.05, 1, n)
+    return a, b, lo, hi
+
+
 def test_box_lsq_matches_brute_force_with_active_bounds(rng):
     active = 0
     for _ in range(150):
-        n = int(rng.integers(1, 6))
-        a = rng.normal(size=(int(rng.integers(n, 14)), n))
-        b = 3.0 * rng.normal(size=a.shape[0])
-        lo, hi = -rng.uniform(0.05, 1, n), rng.uniform(0.05, 1, n)
+        a, b, lo, hi = _random_problem(rng, 5)
         reg = float(rng.choice([0.0, 1e-3, 0.5]))
         x = box_lsq(a, b, lo, hi, reg)
         ref = _brute_force(a, b, lo, hi, reg)
@@ -177,12 +183,9 @@ def test_a_wrong_remembered_active_set_is_not_taken(rng):
 
     wrong = 0
     for _ in range(200):
-        n = int(rng.integers(1, 7))
-        a = rng.normal(size=(int(rng.integers(n, 14)), n))
-        b = 3.0 * rng.normal(size=a.shape[0])
-        lo, hi = -rng.uniform(0.05, 1, n), rng.uniform(0.05, 1, n)
+        a, b, lo, hi = _random_problem(rng, 6)
         memory = ActiveSetMemory()
-        memory.held = rng.integers(-1, 2, n).tolist()  # any guess at all
+        memory.held = rng.integers(-1, 2, a.shape[1]).tolist()  # any guess at all
         guess = list(memory.held)
         x = box_lsq(a, b, lo, hi, 1e-3, memory)
         ref = _brute_force(a, b, lo, hi, 1e-3)
