@@ -9,6 +9,8 @@ from conftest import TASKS, require_menagerie
 
 from mjcable.core.geometry import poses_from_shape
 from mjcable.core.task import load_task
+from mjcable.experiments import benchgen
+from mjcable.experiments.friction_study import CREEP_S, _drive, _hold
 from mjcable.plants import make_plant
 
 MAX_CREEP_MM_PER_S = 0.05
@@ -52,3 +54,26 @@ def test_a_cable_on_the_table_stays_where_it_was_put(plant_name, task):
     assert _largest_mm(free[1], held[1]) > 1.0
     # and without friction the cable does not creep either: it settles into equilibrium
     assert _largest_mm(free[1], free[0]) < 5.0
+
+
+def _shipped_and_made_tasks():
+    """The shipped BIDeform/BMDeform tasks and 13 made for the default chain (a seed no
+    measurement of the contact settings used), one of each setup x family."""
+    shipped = [load_task(path) for path in sorted(TASKS.glob("b[im]deform-*.toml"))]
+    made, _ = benchgen.make_benchmark(13, 29, model="mujoco")
+    return shipped + made
+
+
+def test_every_task_held_at_its_goal_poses_stays_put():
+    """The friction study's creep measurement on 25 tasks at the default friction: the grippers
+    driven at bounded speed to the desired shape's end poses, held 5 s, then 30 s more, during
+    which no point moves more than 0.05 mm/s on average. (MuJoCo's default contact time
+    constant and solver tolerance let five of 25 such tasks creep 0.055-0.09 mm/s.)"""
+    creeps = {}
+    for task in _shipped_and_made_tasks():
+        plant = make_plant("mujoco", task)
+        _drive(plant, poses_from_shape(task.desired))
+        settled = _hold(plant)
+        creeps[task.name] = _largest_mm(_hold(plant, CREEP_S), settled) / CREEP_S
+    worst = max(creeps, key=creeps.get)
+    assert creeps[worst] <= MAX_CREEP_MM_PER_S, f"{worst}: creep {creeps[worst]:.4f} mm/s"

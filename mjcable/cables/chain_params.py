@@ -76,6 +76,19 @@ DEFAULT_FRICTION = 0.3
 #: mm/s); d = 0.995 or impratio 10-30 made the Newton solver slow (half the speed) and the
 #: cable slide more.
 CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
+#: solref of the cable-table contacts, on both geoms: a time constant below MuJoCo's floor, which
+#: raises it to two physics steps (``refsafe``; 6.7 ms on the table's 1/300 s, 4 ms at the arms'
+#: 2 ms), the hardest contact MuJoCo allows, as the weld's. With MuJoCo's default 0.02 s a held
+#: cable crept up to 0.09 mm/s (25 tasks, friction 0.3, 30 s after a 5 s hold); at two steps
+#: with :data:`SOLVER_TOLERANCE` at most 0.038 mm/s, for no measured loss of speed (a scratch
+#: probe through the plant API; the README's friction study measures it).
+CONTACT_SOLREF = (1e-4, 1.0)
+#: The Newton solver's tolerance on the table (MuJoCo's default 1e-8). The creep above is partly
+#: the friction solve stopping early: at 1e-8 the two-step contacts still slipped in jumps of
+#: 0.1-0.2 mm (five of 25 tasks above 0.05 mm/s); at 1e-12 the creep decays smoothly. Warm-started
+#: from the last step, the solver then takes fewer iterations per step, not more (median 1
+#: against 6 on a held cable).
+SOLVER_TOLERANCE = 1e-12
 #: Physics steps: on the table 1/300 s, three per 10 ms control period (contacts cost most of a
 #: step; the joints' springs, capped at ~100 rad/s by the armature, are stable there). The
 #: end-2 weld's time constant is two steps: at 5 ms the table's friction, dragged by a gripper
@@ -141,6 +154,8 @@ class ChainParams:
     table_contacts: str = "nodes"
     #: solimp of the cable's table contacts (the table gets the same, see CONTACT_SOLIMP).
     contact_solimp: tuple[float, ...] = CONTACT_SOLIMP
+    #: solref of the cable's table contacts (the table gets the same, see CONTACT_SOLREF).
+    contact_solref: tuple[float, ...] = CONTACT_SOLREF
     #: nu: the twist springs are k_j / (1 + nu), see the module docstring.
     poisson_ratio: float = 0.3
     #: Weld time constant (s) and solimp; MuJoCo raises the time constant to 2 * timestep.

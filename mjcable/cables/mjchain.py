@@ -202,6 +202,7 @@ def _add_capsules(
             conaffinity=p.conaffinity if capsule_touches else 0,
             friction=[p.friction, 0.005, 0.0001],
             solimp=list(p.contact_solimp),
+            solref=list(p.contact_solref),
             rgba=list(rgba),
         )
         # Nodes 1 and M - 1 are fixed in the held end capsules: the grippers place them, and a
@@ -216,6 +217,7 @@ def _add_capsules(
                 conaffinity=p.conaffinity,
                 friction=[p.friction, 0.005, 0.0001],
                 solimp=list(p.contact_solimp),
+                solref=list(p.contact_solref),
                 group=3,
                 rgba=list(rgba),
             )

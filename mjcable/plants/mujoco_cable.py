@@ -83,8 +83,10 @@ from mjcable.cables.chain_layout import imperfection
 from mjcable.cables.chain_params import (
     BENDING_LAWS,
     CONTACT_SOLIMP,
+    CONTACT_SOLREF,
     DEFAULT_FRICTION,
     END_TREATMENTS,
+    SOLVER_TOLERANCE,
     TABLE_CONTACTS,
     ChainParams,
     default_timestep,
@@ -256,6 +258,7 @@ class MujocoCablePlant(IdealGripperPlant):
         if self.on_table:  # Newton, elliptic cones: see the module docstring
             opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
             opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+            opt.tolerance = SOLVER_TOLERANCE
         else:  # ~0.05 ms per step (M = 20): one weld, no contacts
             opt.solver = mujoco.mjtSolver.mjSOL_PGS
         disable_autoreset(opt)
@@ -277,6 +280,7 @@ class MujocoCablePlant(IdealGripperPlant):
             conaffinity=1 if self.on_table else 0,
             friction=[self.friction, 0.005, 0.0001],
             solimp=list(CONTACT_SOLIMP),
+            solref=list(CONTACT_SOLREF),
         )
         # Top-down camera over the workspace (image up = +y).
         spec.worldbody.add_camera(name="top", pos=[0.35, 0.0, 1.6], quat=[1.0, 0, 0, 0], fovy=45.0)

@@ -16,7 +16,7 @@
       <joint type="ball" armature="1.30193168e-05"/>
       <geom type="capsule" size="0.002" rgba="0.8 0.08 0.08 1" contype="0" conaffinity="0"/>
       <default class="cable_node">
-        <geom type="sphere" size="0.002" mass="0" group="3" contype="2" conaffinity="0" friction="0.3 0.005 0.0001" solimp="0.99 0.99 0.001 0.5 2"/>
+        <geom type="sphere" size="0.002" mass="0" group="3" contype="2" conaffinity="0" friction="0.3 0.005 0.0001" solimp="0.99 0.99 0.001 0.5 2" solref="0.0001 1"/>
       </default>
     </default>
   </default>

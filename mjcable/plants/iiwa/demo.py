@@ -165,7 +165,7 @@ def _default_lines(params: ChainParams) -> list[str]:
         '      <default class="cable_node">',
         f'        <geom type="sphere" size="{radius:.9g}" mass="0" group="3" '
         f'contype="{TABLE_BIT}" conaffinity="0" friction="{mu:.9g} 0.005 0.0001" '
-        f'solimp="{_fmt(params.contact_solimp)}"/>',
+        f'solimp="{_fmt(params.contact_solimp)}" solref="{_fmt(params.contact_solref)}"/>',
         "      </default>",
         "    </default>",
         "  </default>",

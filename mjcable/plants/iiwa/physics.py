@@ -12,7 +12,12 @@ from __future__ import annotations
 import mujoco
 
 from mjcable.cables import mjchain
-from mjcable.cables.chain_params import CONTACT_SOLIMP, ChainParams
+from mjcable.cables.chain_params import (
+    CONTACT_SOLIMP,
+    CONTACT_SOLREF,
+    SOLVER_TOLERANCE,
+    ChainParams,
+)
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.plants.iiwa.scene import CABLE_RGBA, CHAIN_FRAME, TABLE_BIT, load_scene_spec
@@ -52,8 +57,10 @@ def set_contacts(
     table.pos = [table.pos[0], table.pos[1], plane_z - radius - table.size[2]]
     table.friction = [friction, 0.005, 0.0001]
     table.solimp = list(CONTACT_SOLIMP)  # as the cable's (MuJoCo mixes the two)
+    table.solref = list(CONTACT_SOLREF)
     if on_table and friction > 0:
         spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+        spec.option.tolerance = SOLVER_TOLERANCE
         spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     elif not on_table:
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
