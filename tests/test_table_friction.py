@@ -10,7 +10,7 @@ from conftest import TASKS, require_menagerie
 from mjcable.core.geometry import poses_from_shape
 from mjcable.core.task import load_task
 from mjcable.experiments import benchgen
-from mjcable.experiments.friction_study import CREEP_S, _drive, _hold
+from mjcable.experiments.friction_study import creep_mm_per_s, settle_at
 from mjcable.plants import make_plant
 
 MAX_CREEP_MM_PER_S = 0.05
@@ -64,16 +64,17 @@ def _shipped_and_made_tasks():
     return shipped + made
 
 
+@pytest.mark.slow
 def test_every_task_held_at_its_goal_poses_stays_put():
-    """The friction study's creep measurement on 25 tasks at the default friction: the grippers
-    driven at bounded speed to the desired shape's end poses, held 5 s, then 30 s more, during
-    which no point moves more than 0.05 mm/s on average. (MuJoCo's default contact time
-    constant and solver tolerance let five of 25 such tasks creep 0.055-0.09 mm/s.)"""
+    """The friction study's creep measurement (its method, on other tasks) at the default
+    friction: the grippers driven at bounded speed to the desired shape's end poses, held 5 s,
+    then 30 s more, during which no point moves more than 0.05 mm/s on average. (With MuJoCo's
+    default contact time constant and solver tolerance five of these 25 tasks crept 0.062-0.094
+    mm/s.)"""
     creeps = {}
     for task in _shipped_and_made_tasks():
         plant = make_plant("mujoco", task)
-        _drive(plant, poses_from_shape(task.desired))
-        settled = _hold(plant)
-        creeps[task.name] = _largest_mm(_hold(plant, CREEP_S), settled) / CREEP_S
+        settled = settle_at(plant, poses_from_shape(task.desired))
+        creeps[task.name] = creep_mm_per_s(plant, settled)
     worst = max(creeps, key=creeps.get)
     assert creeps[worst] <= MAX_CREEP_MM_PER_S, f"{worst}: creep {creeps[worst]:.4f} mm/s"

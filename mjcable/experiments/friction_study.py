@@ -90,6 +90,20 @@ def _hold(plant: Any, seconds: float = SETTLE_S) -> np.ndarray:
     return np.asarray(plant.measure(), dtype=float).copy()
 
 
+def settle_at(plant: Any, target: np.ndarray) -> np.ndarray:
+    """Drive the grippers from where they are to `target` at SPEED and hold them there SETTLE_S:
+    the settled shape."""
+    _drive(plant, target)
+    return _hold(plant)
+
+
+def creep_mm_per_s(plant: Any, settled: np.ndarray) -> float:
+    """Hold the grippers still CREEP_S more: the largest point displacement from `settled` (the
+    shape :func:`settle_at` returned) over that time, mm/s."""
+    held = _hold(plant, CREEP_S)
+    return 1e3 * _largest(held - settled) / CREEP_S
+
+
 def overshoot_poses(start: np.ndarray, target: np.ndarray, length: float) -> np.ndarray:
     """P + OVERSHOOT (P - P0), halved while the grippers would be more than 0.95 `length` apart:
     a quarter, an eighth, a sixteenth, a thirty-second of the path, and then a sixty-fourth
@@ -125,11 +139,9 @@ def hysteresis(task_path: str, model: str, friction: float) -> dict[str, Any]:
                     beyond = overshoot_poses(p0, target, task.cable.length)
                     row["overshoot_m"] = _largest((beyond - target)[:, :2])
                     _drive(plant, beyond)
-                _drive(plant, target)
-                shapes.append(_hold(plant))
+                shapes.append(settle_at(plant, target))
                 if side == "A":  # creep: the settled cable held still for CREEP_S more
-                    held = _hold(plant, CREEP_S)
-                    row["creep_mm_per_s"] = 1e3 * _largest(held - shapes[0]) / CREEP_S
+                    row["creep_mm_per_s"] = creep_mm_per_s(plant, shapes[0])
             finally:
                 if hasattr(plant, "close"):
                     plant.close()
