@@ -1,19 +1,20 @@
 """How much faster than real time the MuJoCo chain plants run, variant by variant: `mujoco`
 (ideal grippers) and `mujoco-iiwa` (two KUKA iiwa 14 arms, mink IK at 100 Hz), the default
 (ball joints on the table) beside the hinge idealisation and one change at a time of the
-table physics (contacts, cone, noslip, impratio, contact softness, Jacobian, timestep, twist
-springs).
+table physics (contacts, cone, noslip, impratio, contact softness and time constant, solver
+tolerance, Jacobian, timestep, twist springs).
 
 Each case builds the plant for the demo cable (a 0.70 m arc, :func:`demo_task`), then drives
 both grippers the way the runner does, in 0.05 s moves each followed by ``measure()``, along
 a slow motion: a smooth back-and-forth of a few centimetres and about 0.15 rad (peak speeds
 ~0.02 m/s, ~0.1 rad/s, within the paper's eta). The real-time factor is simulated seconds per
 wall-clock second, the median of `repeats` runs, each on a freshly built plant (construction is
-not timed), after one untimed warm-up run per plant (the first run in a process pays for
-imports and caches). Besides speed, each row gives what the change costs in accuracy: the
-largest distance of its cable, at the end of the motion, from the default's, and its largest
-distance from the task plane. ``x hinge`` is the speed relative to the same plant's hinge
-idealisation measured in the same run (a ratio that travels between machines).
+not timed; the variants take turns, one run of each per round), after one untimed warm-up
+run per plant (the first run in a process pays for imports and caches). Besides speed, each
+row gives what the change costs in accuracy: the largest distance of its cable, at the end of
+the motion, from the default's, and its largest distance from the task plane. ``x hinge`` is
+the speed relative to the same plant's hinge idealisation measured in the same run (a ratio
+that travels between machines).
 
 Some variants change the compiled model after the plant is built (``tweak``): settings a user
 does not reach through plant options, measured here to justify the defaults.
@@ -55,6 +56,13 @@ def _mujoco_solimp(plant: Any) -> None:
     m.geom_solimp[touching, :2] = [0.9, 0.95]
 
 
+def _mujoco_solref_tolerance(plant: Any) -> None:
+    m = plant.model
+    touching = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
+    m.geom_solref[touching] = [0.02, 1.0]
+    m.opt.tolerance = 1e-8
+
+
 def _sparse(plant: Any) -> None:
     plant.model.opt.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE
 
@@ -84,6 +92,7 @@ VARIANTS = (
     Variant("noslip 10", "mujoco", tweak=_noslip),
     Variant("impratio 10", "mujoco", tweak=_impratio),
     Variant("MuJoCo solimp", "mujoco", tweak=_mujoco_solimp),
+    Variant("MuJoCo solref, tol", "mujoco", tweak=_mujoco_solref_tolerance),
     Variant("sparse Jacobian", "mujoco", tweak=_sparse),
     Variant("no twist springs", "mujoco", tweak=_no_twist),
     Variant("timestep 5 ms", "mujoco", {"timestep": 0.005}),
@@ -154,33 +163,39 @@ def realtime_factors(
     runs, the runs' spread, the final shape's distance from its plant's default (mm), the
     plane deviation (mm), or the reason it could not run (no Menagerie)."""
     task = _task()
+    chosen = [v for v in variants if v.plant in models]
+    missing: dict[str, str] = {}  # plant -> why it cannot be built (asked once)
+    failed: dict[int, str] = {}  # variant index -> why it could not run
+    for plant in dict.fromkeys(v.plant for v in chosen):  # one untimed warm-up per plant
+        first = next(i for i, v in enumerate(chosen) if v.plant == plant)
+        try:
+            plant_class(plant).check_resources()
+            _run_once(chosen[first], task, segments, min(seconds, 1.0))
+        except MenagerieNotFound as exc:
+            missing[plant] = str(exc)
+        except MjcableError as exc:
+            failed[first] = str(exc)
+    # Round-robin, every variant once per round: a machine whose speed drifts during the
+    # benchmark shifts every variant alike, and the ratios between them hold.
+    runs: dict[int, list[tuple[float, np.ndarray, Any]]] = {i: [] for i in range(len(chosen))}
+    for _ in range(repeats):
+        for i, variant in enumerate(chosen):
+            if variant.plant in missing or i in failed:
+                continue
+            try:
+                runs[i].append(_run_once(variant, task, segments, seconds))
+            except MjcableError as exc:
+                failed[i] = str(exc)
     rows: list[dict[str, Any]] = []
     reference: dict[str, np.ndarray] = {}
-    warmed: set[str] = set()
-    missing: dict[str, str] = {}  # plant -> why it cannot be built (asked once)
-    for variant in variants:
-        if variant.plant not in models:
-            continue
+    for i, variant in enumerate(chosen):
         row: dict[str, Any] = {"plant": variant.plant, "variant": variant.label}
-        if variant.plant in missing:
-            rows.append({**row, "skipped": missing[variant.plant]})
-            continue
-        try:
-            if variant.plant not in warmed:
-                plant_class(variant.plant).check_resources()
-                _run_once(variant, task, segments, min(seconds, 1.0))
-                warmed.add(variant.plant)
-            runs = [_run_once(variant, task, segments, seconds) for _ in range(repeats)]
-        except MenagerieNotFound as exc:
-            missing[variant.plant] = row["skipped"] = str(exc)
+        if variant.plant in missing or i in failed:
+            row["skipped"] = missing.get(variant.plant) or failed[i]
             rows.append(row)
             continue
-        except MjcableError as exc:
-            row["skipped"] = str(exc)
-            rows.append(row)
-            continue
-        rtfs = [r[0] for r in runs]
-        shape, plane = runs[-1][1], runs[-1][2]
+        rtfs = [r[0] for r in runs[i]]
+        shape, plane = runs[i][-1][1], runs[i][-1][2]
         reference.setdefault(variant.plant, shape)
         row.update(
             rtf=statistics.median(rtfs),
