@@ -70,11 +70,11 @@ TABLE_CONTACTS = ("nodes", "capsules")
 #: laminate table top is 0.3-0.6; the friction study in the README measures 0 to 0.6).
 DEFAULT_FRICTION = 0.3
 #: solimp of the cable-table contacts, on both geoms (MuJoCo mixes the two geoms' values).
-#: MuJoCo's friction is soft: a resting cable whose elastic forces lean on friction slides at
-#: a speed proportional to the regularisation (1 - d) / d times the time constant. d = 0.99
-#: (MuJoCo's default 0.9-0.95) cut that creep 7x (bideform-tc3, 5 ms steps: 0.16 -> 0.022
-#: mm/s); d = 0.995 or impratio 10-30 made the Newton solver slow (half the speed) and the
-#: cable slide more.
+#: MuJoCo's friction is soft: a resting cable whose elastic forces lean on friction slides,
+#: faster the softer the contact. d = 0.99 (MuJoCo's default 0.9-0.95) cut that creep 7x
+#: (bideform-tc3, 5 ms steps, MuJoCo's default time constant: 0.16 -> 0.022 mm/s); d = 0.995
+#: or 0.999 made it faster (held at their goal poses, 25 tasks), and impratio 10-30 made the
+#: Newton solver slow (half the speed).
 CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
 #: solref of the cable-table contacts, on both geoms: a time constant below MuJoCo's floor, which
 #: raises it to two physics steps (``refsafe``; 6.7 ms on the table's 1/300 s, 4 ms at the arms'

@@ -33,10 +33,12 @@ Choices made here
   node, nodes 2 .. M - 2 (``table_contacts="nodes"``); the nodes on the two held end capsules
   have none (a contact there, under a gripper that holds the end against the table, jolted an
   arm with 16 N). Capsule-table contacts (``table_contacts="capsules"``) cost about a third of
-  the speed for no gain in shape. Contact softness ``solimp = (0.99, 0.99, 0.001)``: MuJoCo's
-  default (0.9, 0.95) lets a resting cable creep through its soft friction cone (0.06 mm/s
-  measured after a bent move; 0.01 mm/s with these). Elliptic cones and Newton (the fastest
-  that holds, measured); noslip halves the speed for no measured gain; 1/300 s steps
+  the speed for no gain in shape. Contact softness ``solimp = (0.99, 0.99, 0.001)`` and
+  ``solref`` at MuJoCo's two-step floor, Newton's tolerance 1e-12: with MuJoCo's default
+  solref and tolerance a resting cable creeps through its soft friction cone (up to 0.09 mm/s
+  held at a task's goal poses; at most 0.038 mm/s with these, see
+  :data:`~mjcable.cables.chain_params.CONTACT_SOLREF`). Elliptic cones and Newton (the
+  fastest that holds, measured); noslip halves the speed for no measured gain; 1/300 s steps
   (``timestep``; 2 ms floating).
 - The hinge idealisation (``planar=True``, with ``on_table=False``: the fast chain, 2-3x the
   table's speed): the ball joints become hinges about the plane normal, so the cable cannot
