@@ -80,14 +80,15 @@ CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
 #: raises it to two physics steps (``refsafe``; 6.7 ms on the table's 1/300 s, 4 ms at the arms'
 #: 2 ms), the hardest contact MuJoCo allows, as the weld's. With MuJoCo's default 0.02 s a held
 #: cable crept up to 0.09 mm/s (25 tasks, friction 0.3, 30 s after a 5 s hold); at two steps
-#: with :data:`SOLVER_TOLERANCE` at most 0.038 mm/s, for no measured loss of speed (a scratch
-#: probe through the plant API; the README's friction study measures it).
+#: with :data:`SOLVER_TOLERANCE` at most 0.038 mm/s, for about 6 % of the speed with ideal
+#: grippers and none measured with the arms (scratch probes through the plant API; the README's
+#: friction study measures the creep, `mjcable bench mujoco` the speed).
 CONTACT_SOLREF = (1e-4, 1.0)
 #: The Newton solver's tolerance on the table (MuJoCo's default 1e-8). The creep above is partly
 #: the friction solve stopping early: at 1e-8 the two-step contacts still slipped in jumps of
-#: 0.1-0.2 mm (five of 25 tasks above 0.05 mm/s); at 1e-12 the creep decays smoothly. Warm-started
-#: from the last step, the solver then takes fewer iterations per step, not more (median 1
-#: against 6 on a held cable).
+#: 0.1-0.2 mm (four to five of 25 tasks above 0.05 mm/s); at 1e-12 the creep decays smoothly.
+#: On a held cable the warm-started solver then takes fewer iterations per step (median 1
+#: against 6); in motion it costs a little (the 6 % above).
 SOLVER_TOLERANCE = 1e-12
 #: Physics steps: on the table 1/300 s, three per 10 ms control period (contacts cost most of a
 #: step; the joints' springs, capped at ~100 rad/s by the armature, are stable there). The
