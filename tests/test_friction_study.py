@@ -106,3 +106,22 @@ def test_a_plugin_plant_without_options_is_refused_with_one_line(tmp_path):
     )
     assert done.returncode == 2, done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and "no friction option" in done.stderr
+
+
+def test_a_generated_task_replayed_on_its_own_frictionless_statics_ends_on_its_shape(tmp_path):
+    """A task made on the default chain's statics, its generating path driven on `mujoco`
+    without friction, ends on the desired shape (the statics are the plant's); with friction
+    the table holds the cable elsewhere. A shipped task has no path, and no replay."""
+    from mjcable.experiments import benchgen
+
+    [task], _ = benchgen.make_benchmark(1, 3, families=("gentle",), model="mujoco")
+    [path] = benchgen.write_benchmark(tmp_path, [task])
+    free = fs.hysteresis(str(path), "mujoco", 0.0)
+    held = fs.hysteresis(str(path), "mujoco", 0.6)
+    assert free["replay_mm"] < 0.05
+    assert held["replay_mm"] > 5 * free["replay_mm"] + 0.05
+    shipped = fs.hysteresis(str(TASKS / "bideform-tc3.toml"), "mujoco", 0.0)
+    assert "replay_mm" not in shipped
+    table = fs.replay_table([free, held, shipped], [0.0, 0.6])
+    assert table.splitlines()[2].startswith(f"| `mujoco` | {free['replay_mm']:.2f} / ")
+    assert fs.replay_table([shipped], [0.0]) == ""

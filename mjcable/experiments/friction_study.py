@@ -15,9 +15,14 @@ Three measurements for each friction coefficient (default 0, 0.1, 0.3, 0.6) on t
   the grippers further apart than 0.95 L.
 - **Creep.** Side A's settled cable held still for 30 s more: the largest point displacement
   over that time divided by it (mm/s). A cable resting on a table should stay put.
+- **Replay.** A generated task's own gripper path (``benchmark.generating_poses``, the poses
+  that made its desired shape on the generator's frictionless statics), driven at SPEED without
+  a planner and held 5 s: the settled shape's mean point distance from the desired shape (mm).
+  At friction 0 it measures the statics' gap to the plant; with friction, how far the table
+  holds the cable from the shape the task asks for at the poses that make it.
 
 Files in ``--out``: ``results.json`` (every run's row and every hysteresis row),
-``report.md`` (the two tables), ``friction_study.png`` (success rate and hysteresis against
+``report.md`` (the tables), ``friction_study.png`` (success rate and hysteresis against
 friction).
 """
 
@@ -104,6 +109,15 @@ def creep_mm_per_s(plant: Any, settled: np.ndarray) -> float:
     return 1e3 * _largest(held - settled) / CREEP_S
 
 
+def replay_error_mm(plant: Any, waypoints: np.ndarray, desired: np.ndarray) -> float:
+    """Drive the grippers through `waypoints` ((K, 2, 3), straight legs at SPEED) and hold
+    SETTLE_S: the mean point distance of the settled shape from `desired`, mm."""
+    for waypoint in waypoints:  # the first is the initial poses: a 0.05 s hold there
+        _drive(plant, waypoint)
+    settled = _hold(plant)
+    return 1e3 * float(np.linalg.norm(settled - desired, axis=1).mean())
+
+
 def overshoot_poses(start: np.ndarray, target: np.ndarray, length: float) -> np.ndarray:
     """P + OVERSHOOT (P - P0), halved while the grippers would be more than 0.95 `length` apart:
     a quarter, an eighth, a sixteenth, a thirty-second of the path, and then a sixty-fourth
@@ -150,6 +164,18 @@ def hysteresis(task_path: str, model: str, friction: float) -> dict[str, Any]:
     except MjcableError as exc:
         row["gap_mm"] = row["creep_mm_per_s"] = None
         row["reason"] = str(exc).splitlines()[0]
+    info = task.benchmark
+    if info is not None and info.generating_poses is not None:
+        row["replay_mm"] = None
+        plant = make_plant(model, task, friction=friction)
+        try:
+            waypoints = info.generating_poses.reshape(-1, 2, 3)
+            row["replay_mm"] = replay_error_mm(plant, waypoints, task.desired)
+        except MjcableError as exc:
+            row["replay_reason"] = str(exc).splitlines()[0]
+        finally:
+            if hasattr(plant, "close"):
+                plant.close()
     row["wall_time_s"] = time.perf_counter() - start
     return row
 
@@ -249,6 +275,15 @@ def hysteresis_table(loops: list[dict[str, Any]], frictions: list[float]) -> str
     )
 
 
+def replay_table(loops: list[dict[str, Any]], frictions: list[float]) -> str:
+    """Rows per model, a column per friction: the median and largest final e_mean (mm) of
+    replaying each generated task's own gripper path, over the tasks that have one; "" if
+    none has."""
+    if not any("replay_mm" in r for r in loops):
+        return ""
+    return _loop_table(loops, frictions, "replay_mm", 2, "replay e_mean (mm)")
+
+
 def _loop_table(loops, frictions, key: str, digits: int, label: str) -> str:
     models = sorted({r["model"] for r in loops})
     head = f"| model: {label} | " + " | ".join(f"friction {mu:g}" for mu in frictions) + " |"
@@ -256,8 +291,8 @@ def _loop_table(loops, frictions, key: str, digits: int, label: str) -> str:
     for model in models:
         cells = []
         for mu in frictions:
-            rs = [r for r in loops if r["model"] == model and r["friction"] == mu]
-            gaps = [r[key] for r in rs if r.get(key) is not None]
+            rs = [r for r in loops if r["model"] == model and r["friction"] == mu and key in r]
+            gaps = [r[key] for r in rs if r[key] is not None]
             failed = len(rs) - len(gaps)
             cell = f"{_median(gaps):.{digits}f} / {max(gaps):.{digits}f}" if gaps else "-"
             if failed:
@@ -344,10 +379,30 @@ def report_markdown(runs, loops, models, planners, frictions, wall, n_tasks, fig
             "",
             hysteresis_table(loops, frictions),
             "",
+            *_replay_section(loops, frictions),
             f"![friction study]({figure})",
             "",
         ]
     )
+
+
+def _replay_section(loops: list[dict[str, Any]], frictions: list[float]) -> list[str]:
+    table = replay_table(loops, frictions)
+    if not table:
+        return []
+    n = len({r["task"] for r in loops if "replay_mm" in r})
+    return [
+        "## Replaying the generating path",
+        "",
+        f"The {n} generated tasks' own gripper paths (`benchmark.generating_poses`), driven "
+        f"without a planner at the same speeds and held {SETTLE_S:g} s: median / largest "
+        "e_mean (mm) of the settled shape from the desired one. Without friction it is the "
+        "gap between the statics the task was made on and the plant; with friction, how far "
+        "the table holds the cable from the shape the path made on the frictionless statics.",
+        "",
+        table,
+        "",
+    ]
 
 
 def default_jobs() -> int:
