@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from mjcable.core.metrics import point_errors
 from mjcable.errors import ConfigError, MjcableError
 
 FRICTIONS = (0.0, 0.1, 0.3, 0.6)
@@ -112,10 +113,9 @@ def creep_mm_per_s(plant: Any, settled: np.ndarray) -> float:
 def replay_error_mm(plant: Any, waypoints: np.ndarray, desired: np.ndarray) -> float:
     """Drive the grippers through `waypoints` ((K, 2, 3), straight legs at SPEED) and hold
     SETTLE_S: the mean point distance of the settled shape from `desired`, mm."""
-    for waypoint in waypoints:  # the first is the initial poses: a 0.05 s hold there
+    for waypoint in waypoints[:-1]:  # the first is the initial poses: a 0.05 s hold there
         _drive(plant, waypoint)
-    settled = _hold(plant)
-    return 1e3 * float(np.linalg.norm(settled - desired, axis=1).mean())
+    return 1e3 * float(point_errors(settle_at(plant, waypoints[-1]), desired).mean())
 
 
 def overshoot_poses(start: np.ndarray, target: np.ndarray, length: float) -> np.ndarray:

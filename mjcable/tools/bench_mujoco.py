@@ -50,17 +50,18 @@ def _impratio(plant: Any) -> None:
     plant.model.opt.impratio = 10.0
 
 
+def _touching(m: mujoco.MjModel) -> np.ndarray:
+    """The geoms that take part in contacts."""
+    return (m.geom_contype != 0) | (m.geom_conaffinity != 0)
+
+
 def _mujoco_solimp(plant: Any) -> None:
-    m = plant.model
-    touching = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
-    m.geom_solimp[touching, :2] = [0.9, 0.95]
+    plant.model.geom_solimp[_touching(plant.model), :2] = [0.9, 0.95]
 
 
 def _mujoco_solref_tolerance(plant: Any) -> None:
-    m = plant.model
-    touching = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
-    m.geom_solref[touching] = [0.02, 1.0]
-    m.opt.tolerance = 1e-8
+    plant.model.geom_solref[_touching(plant.model)] = [0.02, 1.0]
+    plant.model.opt.tolerance = 1e-8
 
 
 def _sparse(plant: Any) -> None:
