@@ -105,8 +105,9 @@ def _refiner(budget_steps, check=lambda eq, g: True, iterations=4):
 def test_the_refinement_keeps_to_its_budget_of_control_steps(budget):
     """A budget shorter than one relaxation yields nothing; longer ones are never overrun, also
     where every step is refused (a plant that does not move: the error never falls, each step
-    costs a second move and relaxation). One relaxation: 6 cycles of the period at which a
-    5 mm dither reaches 0.9 x 0.03 m/s (the 0.01 rad one is faster at 0.9 x 0.08 rad/s), and a
+    costs a second move and relaxation). One relaxation: 12 cycles whose amplitude falls
+    linearly from full to 1/12, each with the period at which its dither reaches 0.9 x
+    0.03 m/s (5 mm at full amplitude; the 0.01 rad one is faster at 0.9 x 0.08 rad/s), and a
     0.5 s hold, in 10 ms control steps."""
     refiner, model, context = _refiner(budget)
     goal_poses = np.array([[0.0, 0.0, 0.4], [0.5, 0.05, -0.3]])
@@ -122,8 +123,9 @@ def test_the_refinement_keeps_to_its_budget_of_control_steps(budget):
             count += 1
     except StopIteration:
         pass
-    relaxation = 6 * math.ceil(2 * math.pi * 0.005 / (0.9 * 0.03) / 0.01) + 50
-    assert refiner._relax_steps() == relaxation == 752
+    full = math.ceil(2 * math.pi * 0.005 / (0.9 * 0.03) / 0.01)  # 117 steps
+    relaxation = sum(math.ceil(full * (12 - c) / 12) for c in range(12)) + 50
+    assert refiner._relax_steps() == relaxation == 815
     assert count <= budget
     if budget < relaxation:
         assert count == 0

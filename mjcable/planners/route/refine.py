@@ -5,9 +5,9 @@ On a table with friction the closed loop drags the cable: the shape it measures 
 cable's equilibrium at the commanded poses, the loop stalls 1-2 mm from the goal and the shape
 still changes once the grippers stop (seen on the default MuJoCo chain at friction 0.3: 1.27 mm
 at the stall, 1.76 mm after the runner's 1 s settle). A small dither of the grippers about fixed
-poses lets the cable slide to its equilibrium there (measured at friction 0.3: the six decaying
-cycles used here, 5 mm and 0.01 rad, left five cables 0.02-0.26 mm from the frictionless chain's
-shape at the same poses; two of them had been 0.96 and 1.0 mm from it before), and the relaxed
+poses lets the cable slide to its equilibrium there (measured at friction 0.3: six decaying
+cycles of 5 mm and 0.01 rad left five cables 0.02-0.26 mm from the frictionless chain's shape
+at the same poses; two of them had been 0.96 and 1.0 mm from it before), and the relaxed
 shape is what the model predicts: a function of the poses again, not of the way there.
 
 :class:`RelaxedNewton` alternates: dither about the poses and measure the relaxed shape; a
@@ -36,8 +36,11 @@ import numpy as np
 from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 from mjcable.planners import PlannerContext
 
-#: Dither cycles per relaxation; their amplitude falls linearly to zero.
-RELAX_CYCLES = 6
+#: Dither cycles per relaxation; their amplitude falls linearly to zero, and each cycle's period
+#: with it (the same peak speed): a small dither relaxes the last millimetres better (measured
+#: at friction 0.3 on tasks made for the chain, at their generating poses: 2 mm cycles left
+#: 0.01-0.03 mm where 5 mm ones left 0.03-0.17 mm) and costs less time.
+RELAX_CYCLES = 12
 #: Held still after a dither before the shape is read, s.
 RELAX_HOLD_S = 0.5
 #: Peak dither speed, as a fraction of the velocity bound.
@@ -161,7 +164,16 @@ class RelaxedNewton:
 
     def _relax_steps(self) -> int:
         """Control steps of one relaxation with every dither cycle run."""
-        return RELAX_CYCLES * self._period_steps() + self._hold_steps()
+        return sum(self._cycle_steps(c) for c in range(RELAX_CYCLES)) + self._hold_steps()
+
+    def _scale(self, cycle: int) -> float:
+        """The amplitude of dither cycle `cycle`, as a fraction of the full one."""
+        return 1.0 - cycle / RELAX_CYCLES
+
+    def _cycle_steps(self, cycle: int) -> int:
+        """Control steps of dither cycle `cycle`: its period shrinks with its amplitude."""
+        left = RELAX_CYCLES - cycle  # in whole numbers: no round-off up to the next step
+        return max(2, -(-self._period_steps() * left // RELAX_CYCLES))
 
     def _amplitude(self) -> np.ndarray:
         """(2, 3) dither amplitude per coordinate, zero where the setup fixes it."""
@@ -190,21 +202,21 @@ class RelaxedNewton:
         return measured
 
     def _relax(self, base: Poses, measured: np.ndarray):
-        """Dither about `base`, one random direction per cycle, the amplitude falling to zero;
-        hold; the measured shape. An amplitude that `check` refuses (the model's cable would
-        snap, fold or go taut) is halved, up to four times, else that cycle is skipped."""
+        """Dither about `base`, one random direction per cycle, the amplitude (and the period)
+        falling to zero; hold; the measured shape. An amplitude that `check` refuses (the
+        model's cable would snap, fold or go taut) is halved, up to four times, else that cycle
+        is skipped."""
         amplitude = self._amplitude()
-        steps = self._period_steps()
         try:
             eq = self.model.solve_from_points(self.to_model(base), measured)
         except EquilibriumNotFound:
             eq = None
         for cycle in range(RELAX_CYCLES):
             direction = self.rng.uniform(-1.0, 1.0, (2, 3))
-            offset = amplitude * direction * (1.0 - cycle / RELAX_CYCLES)
-            offset = self._slack_offset(base, offset, eq)
+            offset = self._slack_offset(base, amplitude * direction * self._scale(cycle), eq)
             if offset is None:
                 continue
+            steps = self._cycle_steps(cycle)
             for k in range(1, steps + 1):
                 self._steps += 1
                 measured = yield base + offset * np.sin(2.0 * np.pi * k / steps)
