@@ -71,8 +71,9 @@ class RoutePlanner(Execution):
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
       0.3) is as large as what it could gain.
-    - `dither_mm` (5.0) and `dither_rad` (0.01): the dither's amplitude per translation and
-      angle; its period is the shortest the velocity bounds allow.
+    - `dither_mm` (5.0) and `dither_rad` (0.01): the dither's full amplitude per translation
+      and angle; each cycle's period is the shortest the velocity bounds allow for its
+      amplitude.
     - `refine_s` (40.0): simulated time the refinement may take from its start; no relaxation
       or step is begun that could end later. The runner's final-stage timeout (60 s by
       default) counts from the stage's start, and a run it ends fails whatever its error.
