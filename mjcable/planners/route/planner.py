@@ -70,7 +70,7 @@ class RoutePlanner(Execution):
       :data:`~mjcable.planners.route.execution.IDENTIFY_ABOVE_MM`; before any refinement.
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
-      0.3) is as large as what it could gain.
+      0.3 with six 5 mm cycles) is as large as what it could gain.
     - `dither_mm` (5.0) and `dither_rad` (0.01): the dither's full amplitude per translation
       and angle; each cycle's period is the shortest the velocity bounds allow for its
       amplitude.

@@ -36,7 +36,7 @@ import numpy as np
 from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
 from mjcable.planners import PlannerContext
 
-#: Dither cycles per relaxation; their amplitude falls linearly to zero, and each cycle's period
+#: Dither cycles per relaxation; their amplitude falls linearly (to 1/12), and each cycle's period
 #: with it (the same peak speed): a small dither relaxes the last millimetres better (measured
 #: at friction 0.3 on tasks made for the chain, at their generating poses: 2 mm cycles left
 #: 0.01-0.04 mm where 5 mm ones left 0.03-0.17 mm) and costs less time; the large first
