@@ -204,7 +204,7 @@ class RelaxedNewton:
 
     def _relax(self, base: Poses, measured: np.ndarray):
         """Dither about `base`, one random direction per cycle, the amplitude (and the period)
-        falling to zero; hold; the measured shape. An amplitude that `check` refuses (the
+        falling linearly to 1/12; hold; the measured shape. An amplitude that `check` refuses (the
         model's cable would snap, fold or go taut) is halved, up to four times, else that cycle
         is skipped."""
         amplitude = self._amplitude()
