@@ -18,6 +18,25 @@ constraint Jacobian loses rank), the end constraint is a very stiff spring, h = 
 with compliance = 1e-6 l_s^2 (N-1) / mean(k): stiffer than the paper's cable (whose stretch
 compliance is about 1.6e-4 in these units) and shape-only, like the rest of the model.
 
+Two clamps (``ends``):
+
+* ``"paper"`` (the default): eqs. 6-7 as printed, the first and last *segments* along the
+  grippers' phi. It is the mass-spring cable's own statics, but as a model of a continuous rod
+  it is first order: the rigid end segments stand for a clamp one cell long.
+* ``"rod"``: a continuous rod's clamp, second order: the *tangent* at each end point is phi, so
+  every segment angle is free, and each gripper's phi enters through a half-cell end joint,
+  E += k/2 * 2 (theta_0 - phi_1)^2 (half the spacing of an inner joint, twice its stiffness:
+  the midpoint rule on [0, L], as the MuJoCo chain's "corrected" end capsules). Internally the
+  grippers' angles are two more entries of theta, of no length: theta = (phi_1, theta_0 ..
+  theta_{N-2}, phi_2). A tested closed form: equal and opposite end tangents bend it into a
+  circle; against a fine rod its error falls as the spacing squared, the paper clamp's as the
+  spacing.
+
+A model may have more points than are measured (``observed``): with n = k (N_obs - 1) + 1
+points, the N_obs observed ones are every k-th, those at arc lengths j L / (N_obs - 1) where a
+camera measures a cable. Equilibria report those (``points``, and the rows of
+:meth:`ElasticaModel.jacobian`); a measured shape's chords, each split in k, are a warm start.
+
 :meth:`ElasticaModel.solve` descends the potential from a warm start to the stable equilibrium a
 quasi-static cable settles to (Newton with a line search, stepping off saddles); continuing from
 the last equilibrium in small pose steps follows its branch, and snaps where the branch ends, as
@@ -39,11 +58,15 @@ from mjcable.errors import EquilibriumNotFound
 
 @dataclass
 class Equilibrium:
-    theta: np.ndarray  # (N-1,) segment angles
+    theta: np.ndarray  # (angle_count,) segment angles (and the grippers' phi on the "rod" clamp)
     mu: np.ndarray  # (2,) multiplier of the end constraint
     poses: np.ndarray  # (2, 3) the poses it is an equilibrium for
-    points: np.ndarray  # (N, 2)
+    points: np.ndarray  # (observed, 2)
     stable: bool  # Hessian of the potential positive definite (always, for what solve() returns)
+
+
+#: The clamps an :class:`ElasticaModel` can have (see the module docstring).
+ENDS = ("paper", "rod")
 
 
 class ElasticaModel:
@@ -55,27 +78,54 @@ class ElasticaModel:
         l_s: float,
         weights: np.ndarray | None = None,
         rest_angles: np.ndarray | None = None,
+        ends: str = "paper",
+        observed: int | None = None,
     ):
         if n < 5:
             raise ValueError(f"the elastica model needs at least 5 points, got {n}")
+        observed = n if observed is None else int(observed)
+        if observed < 2 or (n - 1) % (observed - 1):
+            raise ValueError(
+                f"observed: {observed} points cannot be every k-th of {n} (n - 1 must be a "
+                "multiple of observed - 1)"
+            )
+        #: The points an equilibrium reports (its `points`, the rows of :meth:`jacobian`): every
+        #: `stride`-th of the n, those at arc lengths j L / (observed - 1).
+        self.observed = observed
+        self.stride = (n - 1) // (observed - 1)
+        if ends not in ENDS:
+            raise ValueError(f"ends: expected one of {', '.join(ENDS)}, got {ends!r}")
         self.n = n
         self.l_s = float(l_s)
-        joints = n - 2
-        self.k = np.ones(joints) if weights is None else np.asarray(weights, float).copy()
+        self.ends = ends
+        rod = ends == "rod"
+        #: Entries of theta: the N-1 segment angles, with the grippers' phi before and after
+        #: them on the "rod" clamp.
+        self.angle_count = angles = n + 1 if rod else n - 1
+        joints = angles - 1
+        if weights is None:
+            self.k = np.ones(joints)
+            if rod:  # the half-cell end joints
+                self.k[0] = self.k[-1] = 2.0
+        else:
+            self.k = np.asarray(weights, float).copy()
         self.gamma0 = np.zeros(joints) if rest_angles is None else np.asarray(rest_angles, float)
         if self.k.shape != (joints,) or self.gamma0.shape != (joints,):
             raise ValueError(f"weights and rest_angles must have {joints} entries")
-        # Energy Hessian in theta: D^T diag(k) D with D the (N-2, N-1) difference operator.
-        d = np.zeros((joints, n - 1))
+        # The entries of theta that are segments of the cable (the rest have no length).
+        self._real = slice(1, -1) if rod else slice(0, None)
+        # Energy Hessian in theta: D^T diag(k) D with D the (joints, angles) difference operator.
+        d = np.zeros((joints, angles))
         d[np.arange(joints), np.arange(joints)] = -1.0
         d[np.arange(joints), np.arange(1, joints + 1)] = 1.0
         self._d = d
         self._h_theta = d.T @ (self.k[:, None] * d)
-        self._free = np.arange(1, n - 2)  # theta_1 .. theta_{N-3}
-        # Cumulative-sum operator: c_k - c_1 = l_s * sum_{i<k} e(theta_i), k = 0..N-1.
-        self._lower = np.tril(np.ones((n, n - 1)), -1)
+        self._free = np.arange(1, angles - 1)  # every entry but the grippers' phi
+        # Cumulative-sum operator: c_k - c_1 = l_s * sum_{i<k} e(theta_i), k = 0..N-1, the
+        # observed rows only.
+        self._lower = np.tril(np.ones((n, n - 1)), -1)[:: self.stride].copy()
         self.compliance = 1e-6 * self.l_s**2 * (n - 1) / float(np.mean(self.k))
-        self._m = n - 3
+        self._m = angles - 2
         self._h_ff = self._h_theta[1:-1, 1:-1].copy()
         template = np.zeros((self._m + 2, self._m + 2))
         template[: self._m, : self._m] = self._h_ff
@@ -104,7 +154,7 @@ class ElasticaModel:
         dfdg[self._m, 0], dfdg[self._m + 1, 1] = 1.0, 1.0  # h = ... - (p2 - p1)
         dfdg[self._m, 3], dfdg[self._m + 1, 4] = -1.0, -1.0
         self._dfdg_template = dfdg
-        dtheta = np.zeros((n - 1, 6))
+        dtheta = np.zeros((angles, 6))
         dtheta[0, 2] = 1.0
         dtheta[-1, 5] = 1.0
         self._dtheta_template = dtheta
@@ -112,13 +162,33 @@ class ElasticaModel:
     # ------------------------------------------------------------------------------------------
     def points(self, theta: np.ndarray, p1: np.ndarray) -> np.ndarray:
         cached = self._kkt_cache
+        real = self._real
         if cached is not None and cached[0] is theta:  # sin and cos kept by the last solve
-            e = cached[3][::-1].T.copy()
+            e = cached[3][::-1, real].T.copy()
         else:
-            e = np.empty((theta.size, 2))
-            e[:, 0] = np.cos(theta)
-            e[:, 1] = np.sin(theta)
+            segments = theta[real]
+            e = np.empty((segments.size, 2))
+            e[:, 0] = np.cos(segments)
+            e[:, 1] = np.sin(segments)
         return p1 + self.l_s * (self._lower @ e)
+
+    def angles(self, points: np.ndarray) -> np.ndarray:
+        """theta of a shape (a warm start for :meth:`solve`), given as its n points or its
+        observed ones (each chord then split in `stride`): its segment angles, on the "rod"
+        clamp with the first and last repeated where the grippers' phi go."""
+        theta = segment_angles(points)
+        if len(points) == self.observed and self.stride > 1:  # every observed chord, split
+            theta = np.repeat(theta, self.stride)
+        if self.ends == "rod":
+            theta = np.concatenate([theta[:1], theta, theta[-1:]])
+        return theta
+
+    def split_angles(self, theta: np.ndarray, split: int) -> np.ndarray:
+        """`theta` for the same clamp with every segment split in `split` (a warm start on
+        the finer model)."""
+        if self.ends == "rod":
+            return np.concatenate([theta[:1], np.repeat(theta[1:-1], split), theta[-1:]])
+        return np.repeat(theta, split)
 
     def energy(self, theta: np.ndarray) -> float:
         """Bending energy with unit-free weights k (E / k_b for a uniform cable)."""
@@ -126,7 +196,7 @@ class ElasticaModel:
         return 0.5 * float(np.sum(self.k * g * g))
 
     def _full_theta(self, u: np.ndarray, poses: np.ndarray) -> np.ndarray:
-        theta = np.empty(self.n - 1)
+        theta = np.empty(self.angle_count)
         theta[0] = poses[0, 2]
         theta[-1] = poses[1, 2]
         theta[1:-1] = u
@@ -176,7 +246,7 @@ class ElasticaModel:
         # dE/du = (D^T k (D theta - gamma0))[1:-1]
         np.subtract(bend[:-1], bend[1:], out=fm)
         fm += lin[0]
-        sums = np.add.reduce(trig, axis=1).tolist()
+        sums = np.add.reduce(trig[:, self._real], axis=1).tolist()
         f[m] = ls * sums[1] - dx - self.compliance * mu0
         f[m + 1] = ls * sums[0] - dy - self.compliance * mu1
         kkt = self._kkt_template.copy()
@@ -241,13 +311,13 @@ class ElasticaModel:
     def _descend(self, poses, theta, compliance, max_iter=200, max_step=0.3):
         """Globalised descent of E + |h|^2 / (2 compliance): Newton with an Armijo line search,
         stepping along negative curvature on saddles. Returns theta at a local minimum."""
-        ls, free = self.l_s, self._free
+        ls, free, real = self.l_s, self._free, self._real
         d_ends = poses[1, :2] - poses[0, :2]
         theta = theta.copy()
 
         def potential(th):
             bend = self._d @ th - self.gamma0
-            h = ls * np.array([np.cos(th).sum(), np.sin(th).sum()]) - d_ends
+            h = ls * np.array([np.cos(th[real]).sum(), np.sin(th[real]).sum()]) - d_ends
             return 0.5 * float(np.sum(self.k * bend * bend)) + 0.5 * float(h @ h) / compliance, h
 
         phi, h = potential(theta)
@@ -295,7 +365,8 @@ class ElasticaModel:
         max_step: float = 0.25,
     ) -> Equilibrium:
         """The stable equilibrium at `poses` that the cable settles to from the warm start
-        `theta0` (N-1 angles; the first and last are replaced by the poses' phi).
+        `theta0` (:attr:`angle_count` angles, see :meth:`angles`; the first and last are
+        replaced by the poses' phi).
 
         Newton's method on the KKT system first (fast and exact where the warm start is on a
         stable branch). If that fails or lands on an unstable equilibrium (a straight cable pushed
@@ -303,7 +374,7 @@ class ElasticaModel:
         minimum the shape falls into, and Newton polishes it. Raises EquilibriumNotFound."""
         poses = np.asarray(poses, float)
         p = poses.ravel().tolist()
-        theta = np.empty(self.n - 1)  # _full_theta
+        theta = np.empty(self.angle_count)  # _full_theta
         theta[0] = p[2]
         theta[-1] = p[5]
         theta[1:-1] = np.asarray(theta0, float)[1:-1]
@@ -345,7 +416,7 @@ class ElasticaModel:
 
     def solve_from_points(self, poses: np.ndarray, points: np.ndarray) -> Equilibrium:
         """Continue from a measured shape: the equilibrium it settles to at `poses`."""
-        theta0 = segment_angles(points)
+        theta0 = self.angles(points)
         # Put the clamp angles on the same 2*pi sheet as the measured chord angles.
         poses = np.array(poses, float)
         poses[0, 2] = theta0[0] + wrap_angle_low(poses[0, 2] - theta0[0])
@@ -411,22 +482,25 @@ class ElasticaModel:
         else:
             kkt = self._kkt_at(theta, mu)
             s, c = np.sin(theta), np.cos(theta)
-        # dF/dg: only phi1 = theta_0, phi2 = theta_{N-2} and the end points enter F.
-        s0, s1, c0, c1 = float(s[0]), float(s[-1]), float(c[0]), float(c[-1])
+        # dF/dg: only phi1 = theta_0, phi2 = theta_{-1} and the end points enter F (phi in the
+        # end constraint only where the end segments are along it, the paper's clamp).
         dfdg = self._dfdg_template.copy()
-        dfdg[m, 2], dfdg[m + 1, 2] = -ls * s0, ls * c0
-        dfdg[m, 5], dfdg[m + 1, 5] = -ls * s1, ls * c1
+        if self.ends == "paper":
+            s0, s1, c0, c1 = float(s[0]), float(s[-1]), float(c[0]), float(c[-1])
+            dfdg[m, 2], dfdg[m + 1, 2] = -ls * s0, ls * c0
+            dfdg[m, 5], dfdg[m + 1, 5] = -ls * s1, ls * c1
         _, _, dz, info = _dgesv(kkt, dfdg)
         if info != 0:
             raise np.linalg.LinAlgError("singular KKT matrix: the equilibrium is at a fold")
         dtheta = self._dtheta_template.copy()
         np.negative(dz[:m], out=dtheta[1:-1])
+        real = self._real
         # c_k = p1 + l_s sum_{i<k} e(theta_i): (-l_s L sin) @ dtheta, (l_s L cos) @ dtheta
-        jx = np.multiply(self._nls_lower, s) @ dtheta
-        jy = np.multiply(self._ls_lower, c) @ dtheta
+        jx = np.multiply(self._nls_lower, s[real]) @ dtheta[real]
+        jy = np.multiply(self._ls_lower, c[real]) @ dtheta[real]
         jx[:, 0] += 1.0
         jy[:, 1] += 1.0
-        jac = np.empty((2 * self.n, 6))
+        jac = np.empty((2 * self.observed, 6))
         jac[0::2] = jx
         jac[1::2] = jy
         if not with_stretch:
