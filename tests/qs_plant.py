@@ -49,3 +49,15 @@ class NoStaticsPlant(QuasiStaticPlant):
 
     def statics(self):
         return None
+
+
+class RodStaticPlant(QuasiStaticPlant):
+    """The same plant whose cable is clamped as a continuous rod (end tangents along phi, the
+    shape model's "rod" clamp), as a MuJoCo chain is; no `[plant]` mismatch."""
+
+    def __init__(self, task, **_):
+        n = task.cable.points
+        self.model = ElasticaModel(n, task.cable.segment_length, ends="rod")
+        self.g = task.grasp_poses()
+        self.eq = self.model.solve_from_points(self.g, task.initial)
+        self.time = 0.0

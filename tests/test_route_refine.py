@@ -18,10 +18,10 @@ from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
 N, L = 10, 0.6
 
 
-def _drive(refiner, model, eq, desired, bound):
+def _drive(refiner, model, eq, desired, bound, start_at=None):
     """Run the refinement with `model` as the plant; every commanded pose within `bound` of
     the last. Returns (best poses, best error, the plant's equilibrium at the end)."""
-    manoeuvre = refiner.run(eq.points, eq.poses, desired)
+    manoeuvre = refiner.run(eq.points, eq.poses, desired, start_at=start_at)
     last = eq.poses
     poses = next(manoeuvre)
     while True:
@@ -69,9 +69,33 @@ def test_refinement_steps_to_the_desired_shape_on_an_exact_plant(refine_from):
         assert error < 1e-9 and len(refiner.errors_mm) == 1  # one relaxation, no step
 
 
+@pytest.mark.parametrize("allowed", [True, False])
+def test_refinement_from_the_goal_relaxes_there_first(allowed):
+    """Started 20 mm and 0.1 rad off the goal poses with `start_at` the goal poses, the first
+    relaxation is at the goal (on an exact plant: the desired shape, nothing left to step);
+    where the model's checks refuse the move it relaxes where it is, as without."""
+    model = ElasticaModel(N, L / (N - 1))
+    goal_poses = np.array([[0.0, 0.0, 0.4], [0.5, 0.05, -0.3]])
+    goal = model.solve(goal_poses, np.linspace(0.4, -0.3, N - 1))
+    eq = model.continue_to(goal, goal_poses + np.array([[0, 0, 0.1], [-0.02, 0.01, -0.1]]))
+    start_error_mm = 1e3 * float(np.linalg.norm(eq.points - goal.points, axis=1).mean())
+    assert start_error_mm > 5.0
+    refiner, _, context = _refiner(10**6, check=lambda e, g: allowed)
+    best, error, plant = _drive(
+        refiner, model, eq, goal.points, context.step_bound, start_at=goal_poses
+    )
+    if allowed:
+        assert refiner.errors_mm[0] < 1e-6 and error < 1e-9
+        assert np.array_equal(best, goal_poses) and len(refiner.errors_mm) == 1
+    else:
+        assert refiner.errors_mm[0] == pytest.approx(start_error_mm, rel=1e-6)
+        assert np.array_equal(best, eq.poses)  # every step refused too: it stays
+
+
 @pytest.mark.parametrize(
     "option, value",
     [
+        ("refine_from", "somewhere"),
         ("refine_iterations", -1),
         ("refine_iterations", 1.5),
         ("refine_mm", 0.0),

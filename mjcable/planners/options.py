@@ -29,3 +29,11 @@ def check_count(name: str, value: Any) -> None:
     """ConfigError unless `value` is a whole number >= 0."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ConfigError(f"planner option {name}: expected a whole number >= 0, got {value!r}")
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
+    """ConfigError unless `value` is one of `choices`."""
+    if not isinstance(value, str) or value not in choices:
+        raise ConfigError(
+            f"planner option {name}: expected one of {', '.join(choices)}, got {value!r}"
+        )

@@ -69,13 +69,23 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
 
 Refinement (opt-in: `refine_iterations` > 0): where the last stage's closed loop has not
 bettered the measured error by 1 % for 20 control steps and it is above `refine_mm`, the
-grippers dither so that the cable relaxes to its equilibrium at their poses (on a table, friction
+grippers (first moved back to the plan's goal poses with `refine_from` "goal") dither so that
+the cable relaxes to its equilibrium at their poses (on a table, friction
 holds it where the loop dragged it), then take Newton steps on the relaxed shapes
 (:mod:`~mjcable.planners.route.refine`); the planner is busy meanwhile
 (:meth:`~mjcable.planners.base.Planner.busy`). Afterwards it holds the poses the refinement
 kept where their relaxed error is no larger (to 1 um) than the measured error it started
 from; otherwise the
 closed loop takes the cable back from where it is.
+
+The shape model (`model_ends`, `model_resolution`): by default the paper's N-point elastica,
+its end segments along the grippers' phi (eqs. 6-7), which is the mass-spring cable's own
+statics. A MuJoCo chain, like any continuous rod, is clamped by its end *tangents*: with
+`model_ends` "rod" the model is :class:`~mjcable.cables.shape_model.ElasticaModel`'s
+second-order rod clamp, `model_resolution` segments per measured one, its every k-th point
+compared with the measured ones; "auto" takes the clamp that predicts the measured initial
+shape (the paper's only where it clearly does, as on the mass-spring cable). Everything above
+(goal, edges, search, closed loop, refinement) then runs on that model.
 
 Identification (`identify_rounds`, 4 by default; 0 turns it off; only for a cable whose
 measured end chords lie along the grippers' phi at the start, within 0.01 rad, as the model's

@@ -73,20 +73,33 @@ class EdgeChecker:
         snap: float,
         branch: float,
     ):
-        self.model = model
         self.length = length
         self.min_mode, self.max_chord, self.min_gap = min_mode, max_chord, min_gap
         self.max_stretch = max_stretch
         self.substep_m, self.substep_rad = substep_m, substep_rad
         self.snap, self.branch = snap, branch
-        self.follow = Follower(model)
-        self.fine_model = ElasticaModel(FINE_SPLIT * (model.n - 1) + 1, model.l_s / FINE_SPLIT)
-        self.fine_follow = Follower(self.fine_model)
-        self.fine_scale = 1.0 / FINE_SPLIT**2
+        self.use_model(model)
         self.use_fine = True
-        i, j = np.triu_indices(model.n - 1, k=2)
-        self._pairs = (i, j)
         self.edges_checked = 0
+
+    def use_model(self, model: ElasticaModel) -> None:
+        """Check edges on `model`, and on the same elastica (its clamp) with each segment split
+        in FINE_SPLIT."""
+        self.model = model
+        self.follow = Follower(model)
+        self.fine_model = ElasticaModel(
+            FINE_SPLIT * (model.n - 1) + 1,
+            model.l_s / FINE_SPLIT,
+            ends=model.ends,
+            observed=model.observed,
+        )
+        self.fine_follow = Follower(self.fine_model)
+        # `min_mode` is for a model with a segment per measured one: the softest mode of a
+        # finer model falls with its segment length squared.
+        self.mode_scale = 1.0 / model.stride**2
+        self.fine_scale = self.mode_scale / FINE_SPLIT**2
+        i, j = np.triu_indices(model.observed - 1, k=2)  # the observed polyline's segments
+        self._pairs = (i, j)
 
     def limits(self, start: Equilibrium, goal: Equilibrium) -> Limits:
         """The generator's limits, relaxed where the start or the goal itself breaks them."""
@@ -107,7 +120,7 @@ class EdgeChecker:
             max(y1, float(pts[:, 1].max())),
         )
         return Limits(
-            mode=min(self.min_mode, 0.5 * min(modes)),
+            mode=min(self.mode_scale * self.min_mode, 0.5 * min(modes)),
             chord=max(self.max_chord * self.length, max(chords) + 1e-9),
             stretch=max(self.max_stretch * self.length, max(stretches) + 1e-12),
             gap=min(self.min_gap, min(chords) - 1e-9),
@@ -124,7 +137,7 @@ class EdgeChecker:
             return eq
         fine = None
         try:
-            fine = self.fine_model.solve(eq.poses, np.repeat(eq.theta, FINE_SPLIT))
+            fine = self.fine_model.solve(eq.poses, self.model.split_angles(eq.theta, FINE_SPLIT))
         except EquilibriumNotFound:
             pass
         return _tracked(eq, fine if fine is not None and fine.stable else None)

@@ -258,7 +258,8 @@ class Execution(Planner):
             self._move_allowed,
         )
         self._refiner = refiner
-        self._refining = refiner.run(measured, poses, self._desired)
+        goal = self._internal[-1].poses if self._refine_from_goal and self._internal else None
+        self._refining = refiner.run(measured, poses, self._desired, start_at=goal)
         return next(self._refining)
 
     def _stage_of(self, profile: np.ndarray) -> int:

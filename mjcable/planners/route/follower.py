@@ -16,14 +16,11 @@ class Follower:
     The equations are the model's (its weights, rest angles, l_s and end compliance)."""
 
     def __init__(self, model: ElasticaModel, tol: float = 1e-10, max_iter: int = 12):
-        n = model.n
-        joints = n - 2
-        d = np.zeros((joints, n - 1))
-        d[np.arange(joints), np.arange(joints)] = -1.0
-        d[np.arange(joints), np.arange(1, joints + 1)] = 1.0
+        d = model._d  # the model's difference operator over its theta (either clamp)
         self.model, self.d, self.tol, self.max_iter = model, d, tol, max_iter
+        self.real = model._real  # the entries of theta that are segments
         self.h_ff = (d.T @ (model.k[:, None] * d))[1:-1, 1:-1]
-        self.m = m = n - 3
+        self.m = m = model.angle_count - 2
         self.template = np.zeros((m + 2, m + 2))
         self.template[:m, :m] = self.h_ff
         self.template[m:, m:] = -model.compliance * np.eye(2)
@@ -40,7 +37,7 @@ class Follower:
 
     def __call__(self, eq: Equilibrium, poses: np.ndarray) -> Equilibrium | None:
         model, m, ls, comp = self.model, self.m, self.model.l_s, self.model.compliance
-        k, gamma0 = model.k, model.gamma0
+        k, gamma0, real = model.k, model.gamma0, self.real
         theta = eq.theta.copy()
         theta[0], theta[-1] = poses[0, 2], poses[1, 2]
         mu0, mu1 = float(eq.mu[0]), float(eq.mu[1])
@@ -51,8 +48,8 @@ class Follower:
             sf, cf = s[1:-1], c[1:-1]
             bend = k * (theta[1:] - theta[:-1] - gamma0)
             f[:m] = (bend[:-1] - bend[1:]) + ls * (cf * mu1 - sf * mu0)  # dE/du + C^T mu
-            f[m] = ls * c.sum() - dx - comp * mu0
-            f[m + 1] = ls * s.sum() - dy - comp * mu1
+            f[m] = ls * c[real].sum() - dx - comp * mu0
+            f[m + 1] = ls * s[real].sum() - dy - comp * mu1
             af = np.abs(f)
             if af[:m].max(initial=0.0) + af[m:].max() / ls < self.tol:
                 mu = np.array([mu0, mu1])

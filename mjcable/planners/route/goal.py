@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
-from mjcable.core.geometry import poses_from_shape, segment_angles
+from mjcable.core.geometry import poses_from_shape
 
 #: How far the goal refinement may pull a taut cable beyond its length, as a fraction of L
 #: (the `equilibrium` planner's own limit), and its penalty weight against the shape residual.
@@ -19,7 +19,7 @@ def goal_equilibrium(
 ) -> Equilibrium:
     """The equilibrium at the desired shape's own poses nearest it, refined over the free
     coordinates (Levenberg-Marquardt, every trial reached by continuation)."""
-    theta_d = segment_angles(desired)
+    theta_d = model.angles(desired)
     theta_d = theta_d + 2.0 * np.pi * np.round(
         float(np.mean(start.theta - theta_d)) / (2.0 * np.pi)
     )

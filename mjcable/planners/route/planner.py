@@ -10,20 +10,29 @@ from typing import Any
 
 import numpy as np
 
-from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
+from mjcable.cables.shape_model import ENDS, ElasticaModel, Equilibrium, EquilibriumNotFound
 from mjcable.core import workspace
 from mjcable.core.geometry import segment_angles, wrap_angle_low
 from mjcable.core.path import generate_path
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext
 from mjcable.planners.equilibrium import EquilibriumPlanner
-from mjcable.planners.options import check_count, check_number
+from mjcable.planners.options import check_choice, check_count, check_number
 from mjcable.planners.route.checks import EdgeChecker, Plan
 from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage, mm_or_none
 from mjcable.planners.route.goal import goal_equilibrium
 from mjcable.planners.route.identify import CLAMP_TOLERANCE, clamp_mismatch
 from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
 from mjcable.planners.route.search import RouteSearch
+
+#: On `model_ends` "auto", the paper's clamp is taken only where its equilibrium is less than
+#: this fraction as far from the measured initial shape as the rod's: the mass-spring cable is
+#: the paper's clamp exactly (0 against millimetres); a MuJoCo chain at rest is the rod's; a
+#: straight cable tells them apart not at all and is taken for a rod, as a real cable is.
+AUTO_ENDS_RATIO = 0.5
+#: The finest `model_resolution`: the model's dense KKT solves grow as its points cubed (at 10
+#: measured points, 91 model points).
+MAX_RESOLUTION = 10
 
 
 class RoutePlanner(Execution):
@@ -64,6 +73,17 @@ class RoutePlanner(Execution):
       made 3 more successes and one failure on `mujoco`, 3 more on `mujoco-iiwa`, but runs
       whose closed loop had stalled 0.7-2.2 mm off ended 28-38 mm off (3 on `mujoco`, 2 with
       the arms).
+    - `model_ends` ("paper"): the shape model's clamp (:data:`~mjcable.cables.shape_model.ENDS`):
+      "paper" (the end segments along phi, eqs. 6-7: the mass-spring cable's statics, one model
+      segment per measured one), "rod" (the end tangents along phi, a continuous rod's clamp,
+      with `model_resolution` segments per measured one: what a MuJoCo chain is), or "auto": the
+      one whose equilibrium at the initial poses predicts the measured initial shape, "paper"
+      only where it is more than twice as close (:data:`AUTO_ENDS_RATIO`), so a straight cable,
+      which both predict, gets "rod". Identification needs the paper's clamp.
+    - `model_resolution` (1): segments of the "rod" model per measured segment (its points
+      every k-th of the model's). On the frictionless chain the 10-point models hold the
+      shipped tasks' rest shapes on no branch of theirs, a "rod" model of 19 or more points
+      does (README, "The planners' shape model").
     - `identify_rounds` (4; 0: off): at most this many fits of the closed loop's model to the
       shapes measured at rest (:mod:`~mjcable.planners.route.identify`), one at each stall of
       the last stage's closed loop while its error is above
@@ -74,6 +94,9 @@ class RoutePlanner(Execution):
     - `dither_mm` (5.0) and `dither_rad` (0.01): the dither's full amplitude per translation
       and angle; each cycle's period is the shortest the velocity bounds allow for its
       amplitude.
+    - `refine_from` ("stall"): where the refinement's first relaxation is: at the poses where
+      the closed loop stalled, or ("goal") at the plan's goal poses, where the model's
+      equilibrium is the desired shape (the loop on a table drags the cable away from them).
     - `refine_s` (40.0): simulated time the refinement may take from its start; no relaxation
       or step is begun that could end later. The runner's final-stage timeout (60 s by
       default) counts from the stage's start, and a run it ends fails whatever its error.
@@ -107,6 +130,9 @@ class RoutePlanner(Execution):
         dither_rad: float = 0.01,
         refine_s: float = 40.0,
         identify_rounds: int = 4,
+        model_ends: str = "paper",
+        model_resolution: int = 1,
+        refine_from: str = "stall",
     ):
         _check_options(
             min_mode=min_mode,
@@ -134,8 +160,18 @@ class RoutePlanner(Execution):
             refine_s=refine_s,
             identify_rounds=identify_rounds,
         )
+        check_choice("model_ends", model_ends, ("auto", *ENDS))
+        check_count("model_resolution", model_resolution)
+        if not 1 <= model_resolution <= MAX_RESOLUTION:
+            raise ConfigError(
+                f"planner option model_resolution: expected a whole number from 1 to "
+                f"{MAX_RESOLUTION}, got {model_resolution!r}"
+            )
+        self.model_ends, self.resolution = model_ends, int(model_resolution)
+        check_choice("refine_from", refine_from, ("stall", "goal"))
+        self._refine_from_goal = refine_from == "goal"
         self.context = context
-        self.model = ElasticaModel(context.n, context.l_s)
+        self.model = self._shape_model("paper" if model_ends == "auto" else model_ends)
         self.length = context.l_s * (context.n - 1)
         self.replan, self.max_replans = replan_mm * 1e-3, int(max_replans)
         self.handover = handover_mm * 1e-3
@@ -214,7 +250,8 @@ class RoutePlanner(Execution):
         self._fitted = False  # a fit has been kept
         self._hidden = False  # some measured point was occluded (filled in) this run
         self._identifying = False  # a fitted model steers the closed loop, not yet stalled
-        self.inner.model = ElasticaModel(self.context.n, self.context.l_s)  # the nominal model
+        # the nominal model
+        self.inner.model = self._shape_model(self.model.ends)
         self._diag: dict[str, Any] = {
             "route_plan_time_s": 0.0,
             "route_method": None,
@@ -229,18 +266,56 @@ class RoutePlanner(Execution):
         self.checks.edges_checked = 0
 
     def reset(self, measured: np.ndarray, poses: np.ndarray) -> None:
+        measured = np.asarray(measured, float).copy()
+        poses = np.asarray(poses, float).copy()
+        self._use_ends(self._choose_ends(measured, poses))
         self._reset_state()
-        self._measured = np.asarray(measured, float).copy()
-        self._poses = np.asarray(poses, float).copy()
+        self._measured, self._poses = measured, poses
         self.inner.reset(self._measured, self._poses)
         self._rest_shapes.append(self._measured.copy())
         self._rest_poses.append(self._poses.copy())
+        self._diag["route_model_ends"] = self.model.ends
+        self._diag["route_model_ends_mm"] = self._ends_mm
         off = clamp_mismatch(self._measured, self._poses)
-        if self._rounds_left > 0 and off > CLAMP_TOLERANCE:
+        if self._rounds_left > 0 and self.model.ends != "paper":
+            self._rounds_left = 0
+            self._diag["route_identified"].append(
+                {"kept": False, "reason": f"the model's clamp is {self.model.ends!r}"}
+            )
+        elif self._rounds_left > 0 and off > CLAMP_TOLERANCE:
             self._rounds_left = 0
             self._diag["route_identified"].append(
                 {"kept": False, "reason": f"end chords {off:.3f} rad off the grippers' phi"}
             )
+
+    def _choose_ends(self, measured: np.ndarray, poses: np.ndarray) -> str:
+        """The `model_ends` option, or on "auto" the clamp whose equilibrium at `poses` is
+        nearer (mean) the measured shape: "paper" only where it is less than AUTO_ENDS_RATIO
+        as far as the rod's."""
+        self._ends_mm: dict[str, float | None] = {}
+        if self.model_ends != "auto":
+            return self.model_ends
+        errors = {}
+        for ends in ENDS:
+            try:
+                eq = self._shape_model(ends).solve_from_points(poses, measured)
+                errors[ends] = float(np.linalg.norm(eq.points - measured, axis=1).mean())
+            except EquilibriumNotFound:
+                errors[ends] = math.inf
+            self._ends_mm[ends] = mm_or_none(errors[ends])
+        return "paper" if errors["paper"] < AUTO_ENDS_RATIO * errors["rod"] else "rod"
+
+    def _shape_model(self, ends: str) -> ElasticaModel:
+        """The planner's model with the clamp `ends`: "paper" with a segment per measured one
+        (the mass-spring cable's statics), "rod" with `model_resolution` of them."""
+        split = self.resolution if ends == "rod" else 1
+        n = self.context.n
+        return ElasticaModel(split * (n - 1) + 1, self.context.l_s / split, ends=ends, observed=n)
+
+    def _use_ends(self, ends: str) -> None:
+        if ends != self.model.ends:
+            self.model = self._shape_model(ends)
+            self.checks.use_model(self.model)
 
     def planned(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """The plan handed to the runner: (profile (N, 2), planned poses (2, 3)) per stage, the
@@ -263,7 +338,7 @@ class RoutePlanner(Execution):
     # Model frame: the model's angles are on the measured shape's 2 pi sheet.
     def _model_start(self, measured: np.ndarray, poses: np.ndarray) -> Equilibrium:
         """The model's equilibrium that the measured cable settles to at `poses` (commanded)."""
-        theta = segment_angles(measured)
+        theta = self.model.angles(measured)
         model_poses = self._to_model(poses)
         # Put the measured angles on the model's sheet (their own unwrapping starts at atan2).
         theta = theta + 2.0 * np.pi * np.round((model_poses[0, 2] - theta[0]) / (2.0 * np.pi))

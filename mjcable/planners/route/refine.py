@@ -91,12 +91,32 @@ class RelaxedNewton:
     def _error(self, measured: np.ndarray, desired: np.ndarray) -> float:
         return float(np.linalg.norm(measured - desired, axis=1).mean())
 
-    def run(self, measured: np.ndarray, poses: Poses, desired: np.ndarray) -> Manoeuvre:
+    def run(
+        self,
+        measured: np.ndarray,
+        poses: Poses,
+        desired: np.ndarray,
+        start_at: Poses | None = None,
+    ) -> Manoeuvre:
+        """From the cable `measured` at `poses`; with `start_at`, the first relaxation is
+        there (the planned goal poses, where the model's equilibrium is the desired shape),
+        not at `poses`, if the model's cable may get there and the move fits the budget."""
         s = self.settings
         self._steps = 0
         g = np.array(poses, float)
         if self._relax_steps() > s.budget_steps:  # not even one relaxation fits
             return g, self._error(measured, desired)
+        if start_at is not None and not np.array_equal(start_at, g):
+            target = np.array(start_at, float)
+            try:
+                here = self.model.solve_from_points(self.to_model(g), measured)
+                allowed = self.check(here, self.to_model(target))
+            except EquilibriumNotFound:
+                allowed = False
+            cost = self._move_steps(g, target) + self._relax_steps()
+            if allowed and cost <= s.budget_steps:
+                measured = yield from self._move(g, target, measured)
+                g = target
         before = measured
         measured = yield from self._relax(g, measured)
         error = self._error(measured, desired)

@@ -1,0 +1,94 @@
+"""The route planner's shape-model clamp: "auto" picks the clamp that predicts the measured
+initial shape, and the planner steers a rod-clamped cable with it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import QUASI_STATIC, task_dict
+
+from mjcable.cables.shape_model import ElasticaModel
+from mjcable.core.task import task_from_dict
+from mjcable.errors import ConfigError
+from mjcable.planners import PlannerContext, make_planner
+from mjcable.runner import RunConfig, run_task
+
+N, L = 10, 0.7
+ROD_PLANT = "qs_plant:RodStaticPlant"
+START = np.array([[0.05, 0.0, 0.5], [0.6, 0.02, -0.4]])
+GOAL = np.array([[0.05, 0.0, -0.2], [0.58, 0.08, 0.5]])  # the ends turned: an S
+
+
+def _task(ends: str):
+    """A BIDeform task made on the `ends` clamp: the equilibrium at START, continued to GOAL."""
+    model = ElasticaModel(N, L / (N - 1), ends=ends)
+    guess = np.c_[np.linspace(0.05, 0.6, N), 0.08 * np.sin(np.linspace(0, np.pi, N))]
+    start = model.solve_from_points(START, guess)
+    goal = model.continue_to(start, GOAL)
+    data = task_dict(name=f"s-{ends}", setup="BIDeform")
+    data["shape"] = {
+        "initial": start.points.tolist(),
+        "desired": goal.points.tolist(),
+        "initial_poses": START.tolist(),
+    }
+    return task_from_dict(data, f"<s-{ends}>")
+
+
+@pytest.mark.parametrize("ends", ["rod", "paper"])
+def test_auto_takes_the_clamp_that_predicts_the_initial_shape(ends):
+    task = _task(ends)
+    planner = make_planner("route", PlannerContext.from_task(task), model_ends="auto")
+    planner.reset(task.initial, task.grasp_poses())
+    diag = planner.diagnostics()
+    assert diag["route_model_ends"] == ends
+    errors = diag["route_model_ends_mm"]
+    assert errors[ends] < 1e-3 and errors["rod" if ends == "paper" else "paper"] > 1.0
+
+
+def test_a_straight_cable_is_taken_for_a_rod():
+    task = task_from_dict(task_dict(), "<straight>")
+    planner = make_planner("route", PlannerContext.from_task(task), model_ends="auto")
+    planner.reset(task.initial, task.grasp_poses())
+    diag = planner.diagnostics()
+    assert diag["route_model_ends"] == "rod"
+    assert max(diag["route_model_ends_mm"].values()) < 1e-6  # neither clamp is told apart
+
+
+def test_route_reaches_a_rod_clamped_cable_with_the_rod_clamp():
+    """On a cable that is the rod model (quasi-static), "auto" plans and steers on the rod
+    clamp and ends where the desired shape is; the rod task differs from the paper's."""
+    task = _task("rod")
+    config = RunConfig(
+        model=ROD_PLANT,
+        planner="route",
+        planner_options={"model_ends": "auto", "model_resolution": 2},
+    )
+    summary = run_task(task, config).summary
+    assert summary["success"], summary["reason"]
+    assert summary["route_model_ends"] == "rod" and summary["route_method"] != "fallback"
+    assert summary["e_mean_mm"] < 0.05
+    paper = _task("paper")
+    assert np.abs(paper.desired - task.desired).max() > 5e-3
+
+
+def test_route_on_the_papers_plant_is_unchanged_by_auto():
+    task = _task("paper")
+    auto = run_task(
+        task, RunConfig(model=QUASI_STATIC, planner="route", planner_options={"model_ends": "auto"})
+    ).summary
+    fixed = run_task(
+        task,
+        RunConfig(model=QUASI_STATIC, planner="route", planner_options={"model_ends": "paper"}),
+    ).summary
+    assert auto["route_model_ends"] == "paper" and auto["success"]
+    assert auto["final_shape"] == fixed["final_shape"]
+
+
+@pytest.mark.parametrize(
+    "option, value",
+    [("model_ends", "tangent"), ("model_resolution", 0), ("model_resolution", 11)],
+)
+def test_bad_model_options_name_the_option(option, value):
+    task = _task("paper")
+    with pytest.raises(ConfigError, match=option):
+        make_planner("route", PlannerContext.from_task(task), **{option: value})
