@@ -231,7 +231,7 @@ def test_an_edge_around_a_fold_that_a_finer_cable_crosses_is_refused():
     dof = np.array([[False, False, True], [True, True, True]])
     checks = make_planner("route", PlannerContext(n=N, l_s=length / (N - 1), dof=dof)).checks
     tracked = checks.attach(start)
-    assert np.abs(tracked.fine.theta - fine_start.theta).max() < 1e-6  # the same equilibrium
+    assert np.abs(tracked.fine.points - fine_start.points).max() < 1e-6
     _, why = checks.edge(tracked, target, checks.limits(tracked, tracked))
     assert why is not None and "finer model" in why
     checks.use_fine = False  # the model alone accepts the edge

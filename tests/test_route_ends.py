@@ -54,21 +54,28 @@ def test_a_straight_cable_is_taken_for_a_rod():
     assert max(diag["route_model_ends_mm"].values()) < 1e-6  # neither clamp is told apart
 
 
-def test_route_reaches_a_rod_clamped_cable_with_the_rod_clamp():
-    """On a cable that is the rod model (quasi-static), "auto" plans and steers on the rod
-    clamp and ends where the desired shape is; the rod task differs from the paper's."""
+def _planned_goal(task, **options):
+    planner = make_planner("route", PlannerContext.from_task(task), **options)
+    planner.reset(task.initial, task.grasp_poses())
+    planner.profiles(task.initial, task.desired, task.cable.segment_length, None)
+    return planner.planned()[-1][1]
+
+
+def test_route_plans_a_rod_clamped_cable_to_its_own_goal_poses_with_the_rod_clamp():
+    """On a cable that is the rod model (quasi-static), "auto" plans on the rod clamp to the
+    poses the task was made at (GOAL), where the paper's clamp plans to others; the run ends
+    where the desired shape is, also with a model twice as fine as the cable."""
     task = _task("rod")
-    config = RunConfig(
-        model=ROD_PLANT,
-        planner="route",
-        planner_options={"model_ends": "auto", "model_resolution": 2},
-    )
-    summary = run_task(task, config).summary
-    assert summary["success"], summary["reason"]
-    assert summary["route_model_ends"] == "rod" and summary["route_method"] != "fallback"
-    assert summary["e_mean_mm"] < 0.05
-    paper = _task("paper")
-    assert np.abs(paper.desired - task.desired).max() > 5e-3
+    assert np.abs(_planned_goal(task, model_ends="auto") - GOAL).max() < 1e-6
+    assert np.abs(_planned_goal(task, model_ends="paper") - GOAL).max() > 5e-3
+    for resolution in (1, 2):
+        options = {"model_ends": "auto", "model_resolution": resolution}
+        summary = run_task(
+            task, RunConfig(model=ROD_PLANT, planner="route", planner_options=options)
+        ).summary
+        assert summary["success"], summary["reason"]
+        assert summary["route_model_ends"] == "rod" and summary["route_method"] != "fallback"
+        assert summary["e_mean_mm"] < 0.05
 
 
 def test_route_on_the_papers_plant_is_unchanged_by_auto():
@@ -91,4 +98,11 @@ def test_route_on_the_papers_plant_is_unchanged_by_auto():
 def test_bad_model_options_name_the_option(option, value):
     task = _task("paper")
     with pytest.raises(ConfigError, match=option):
-        make_planner("route", PlannerContext.from_task(task), **{option: value})
+        options = {"model_ends": "rod", option: value}
+        make_planner("route", PlannerContext.from_task(task), **options)
+
+
+def test_a_resolution_for_the_papers_clamp_is_refused():
+    task = _task("paper")
+    with pytest.raises(ConfigError, match="model_resolution"):
+        make_planner("route", PlannerContext.from_task(task), model_resolution=2)

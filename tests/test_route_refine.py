@@ -84,6 +84,7 @@ def test_refinement_from_the_goal_relaxes_there_first(allowed):
     best, error, plant = _drive(
         refiner, model, eq, goal.points, context.step_bound, start_at=goal_poses
     )
+    assert refiner.started_at == ("goal" if allowed else "stall")
     if allowed:
         assert refiner.errors_mm[0] < 1e-6 and error < 1e-9
         assert np.array_equal(best, goal_poses) and len(refiner.errors_mm) == 1
@@ -157,12 +158,15 @@ def test_the_refinement_keeps_to_its_budget_of_control_steps(budget):
         assert count >= relaxation  # at least the first relaxation ran
 
 
+@pytest.mark.parametrize("refine_from", ["stall", "goal"])
 @pytest.mark.parametrize("name", ["bideform-tc3", "bmdeform-tc2"])
-def test_route_refines_where_its_closed_loop_stalls_on_a_mismatched_cable(name):
+def test_route_refines_where_its_closed_loop_stalls_on_a_mismatched_cable(name, refine_from):
     """On a quasi-static cable unlike the model (issue 2's mismatch), with refinement on and
     any stall refined: it runs (busy, not ended by the runner's stall rule), the run ends by a
     stall after it, not by the timeout, and at the error of the poses it kept, which on a cable
-    without friction (a relaxation changes nothing) is no worse than where it started."""
+    without friction (a relaxation changes nothing) is no worse than where it started. From
+    the stall, the first relaxation leaves the error as it was (no friction); from the goal it
+    is at the plan's goal poses, where the mismatched cable's error differs."""
     from conftest import QUASI_STATIC, TASKS
 
     from mjcable.core.task import load_task
@@ -170,13 +174,21 @@ def test_route_refines_where_its_closed_loop_stalls_on_a_mismatched_cable(name):
     from mjcable.runner import RunConfig, run_task
 
     task = load_task(TASKS / f"{name}.toml").with_mismatch(mismatch_with_seed(0))
-    options = {"refine_iterations": 3, "refine_mm": 1e-3}
+    options = {"refine_iterations": 3, "refine_mm": 1e-3, "refine_from": refine_from}
     config = RunConfig(model=QUASI_STATIC, planner="route", planner_options=options)
     summary = run_task(task, config).summary
     errors = summary["route_refined_mm"]
     assert len(errors) >= 2, errors  # the first relaxation and at least one step
     assert summary["stage_ends"][-1]["end"] == "stalled"
     start, kept = summary["route_refine_start_mm"], errors[-1]
-    assert kept == pytest.approx(min(errors), abs=1e-4)  # (the diagnostics round to 0.1 um)
-    assert kept <= start + 1e-4
-    assert summary["e_mean_mm"] == pytest.approx(kept, abs=1e-4)
+    assert summary["route_refine_from"] == refine_from
+    if refine_from == "stall":
+        assert errors[0] == pytest.approx(start, abs=1e-4)
+    else:
+        assert abs(errors[0] - start) > 1e-3
+    assert kept == pytest.approx(min(errors[1:] if refine_from == "goal" else errors), abs=1e-4)
+    if refine_from == "stall" or kept <= start + 1e-4:  # better than the stall: held there
+        assert kept <= start + 1e-4
+        assert summary["e_mean_mm"] == pytest.approx(kept, abs=1e-4)
+    else:  # the loop takes the cable back from the poses kept, to about where it stalled
+        assert summary["e_mean_mm"] <= max(start, kept) + 1e-3

@@ -1,4 +1,5 @@
-"""The shape model's "rod" clamp (end tangents along phi): closed forms, convergence, Jacobian."""
+"""The shape model's "rod" clamp (end tangents along phi): closed forms, convergence to the
+continuous elastica, Jacobian, models finer than the measured points."""
 
 from __future__ import annotations
 
@@ -6,9 +7,9 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_bvp
 
-from mjcable.cables.shape_model import ElasticaModel
-from mjcable.core.geometry import resample_by_arclength
+from mjcable.cables.shape_model import ElasticaModel, Equilibrium
 
 N, L = 10, 0.7
 LS = L / (N - 1)
@@ -45,11 +46,32 @@ def test_a_pure_moment_bends_the_rod_into_a_circle():
     assert np.abs(np.linalg.norm(paper.points - centre, axis=1) - radius).max() > 1e-3
 
 
-def _observed(model: ElasticaModel, poses: np.ndarray, guess: np.ndarray) -> np.ndarray:
-    """The model's equilibrium at `poses`, from a warm start on `guess` (points), measured at N
-    points along its arc length."""
-    eq = model.solve_from_points(poses, resample_by_arclength(guess, model.n))
-    return resample_by_arclength(eq.points, N)
+def _continuum(poses: np.ndarray, warm: Equilibrium, s: np.ndarray) -> np.ndarray:
+    """The clamped continuous elastica through `poses` (scipy's collocation on x' = cos t,
+    y' = sin t, t' = k, k' = f_x sin t - f_y cos t with the end force unknown; positions and
+    tangents at both ends), from the warm start `warm` (a fine model's equilibrium: it picks
+    the branch, the equations fix the answer), at arc lengths `s`."""
+    fine_s = np.linspace(0.0, L, warm.points.shape[0])
+    angles = np.interp(fine_s, 0.5 * (fine_s[:-1] + fine_s[1:]), warm.theta[1:-1])
+    angles[0], angles[-1] = poses[0, 2], poses[1, 2]
+    start = np.vstack([warm.points.T, angles, np.gradient(angles, fine_s)])
+
+    def rhs(_, z, force):
+        return np.vstack(
+            [
+                np.cos(z[2]),
+                np.sin(z[2]),
+                z[3],
+                force[0] * np.sin(z[2]) - force[1] * np.cos(z[2]),
+            ]
+        )
+
+    def ends(a, b, _):
+        return np.array([a[0], a[1], a[2], b[0], b[1], b[2]]) - poses.ravel()
+
+    sol = solve_bvp(rhs, ends, fine_s, start, p=np.zeros(2), tol=1e-10, max_nodes=100000)
+    assert sol.success, sol.message
+    return sol.sol(s)[:2].T
 
 
 @pytest.mark.parametrize(
@@ -59,31 +81,32 @@ def _observed(model: ElasticaModel, poses: np.ndarray, guess: np.ndarray) -> np.
         [[0.0, 0.0, -0.3], [0.45, 0.12, 0.9]],  # an S
     ],
 )
-def test_the_rod_clamp_converges_at_second_order_and_the_papers_at_first(poses):
-    """Against a 289-point rod (the continuum within 1e-5 m here), measured at N points by arc
-    length: halving the spacing divides the rod clamp's error by about 4, the paper's by about
-    2; at N = 10 the rod clamp is several times closer."""
+def test_the_rod_clamp_converges_to_the_continuum_at_second_order(poses):
+    """Against the continuous elastica with the same clamps: halving the spacing divides the rod
+    clamp's largest point error by about 4, the paper clamp's by about 2; at N = 10 the rod
+    clamp is several times closer."""
     poses = np.array(poses)
-    guess = np.c_[np.linspace(0, poses[1, 0], 50), 0.1 * np.sin(np.linspace(0, np.pi, 50))]
+    fine = ElasticaModel(145, L / 144, ends="rod")
+    guess = np.c_[np.linspace(0, poses[1, 0], 145), 0.1 * np.sin(np.linspace(0, np.pi, 145))]
     if poses[0, 2] < 0:
-        guess[:, 1] = 0.06 * np.sin(np.linspace(0, 2 * np.pi, 50))
-    reference = _observed(ElasticaModel(289, L / 288, ends="rod"), poses, guess)
+        guess[:, 1] = np.linspace(0, poses[1, 1], 145) + 0.06 * np.sin(
+            np.linspace(0, 2 * np.pi, 145)
+        )
+    warm = fine.solve_from_points(poses, guess)
     errors = {}
     for ends in ("rod", "paper"):
-        errors[ends] = [
-            float(
-                np.linalg.norm(
-                    _observed(ElasticaModel(n, L / (n - 1), ends=ends), poses, guess) - reference,
-                    axis=1,
-                ).max()
+        errors[ends] = []
+        for n in (10, 19, 37):
+            eq = ElasticaModel(n, L / (n - 1), ends=ends).solve_from_points(
+                poses, warm.points[:: 144 // (n - 1)]
             )
-            for n in (10, 19, 37)
-        ]
+            reference = _continuum(poses, warm, np.linspace(0.0, L, n))
+            errors[ends].append(float(np.linalg.norm(eq.points - reference, axis=1).max()))
     rod, paper = errors["rod"], errors["paper"]
-    for coarse, fine in zip(rod, rod[1:], strict=False):
-        assert 3.0 < coarse / fine < 5.0
-    for coarse, fine in zip(paper, paper[1:], strict=False):
-        assert 1.5 < coarse / fine < 2.6
+    for coarse, fine_error in zip(rod, rod[1:], strict=False):
+        assert 3.5 < coarse / fine_error < 4.5
+    for coarse, fine_error in zip(paper, paper[1:], strict=False):
+        assert 1.7 < coarse / fine_error < 2.6
     assert rod[0] < 0.3 * paper[0]
 
 

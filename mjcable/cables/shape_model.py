@@ -135,7 +135,7 @@ class ElasticaModel:
         # multiplications (they would be exact anyway, so both paths agree to the bit).
         self._unit = bool(np.all(self.k == 1.0) and not np.any(self.gamma0))
         # The last converged Newton point: (theta, mu, kkt, trig, diag) with trig = (sin theta,
-        # cos theta) as (2, N-1) rows and diag the multipliers' part of the KKT diagonal.
+        # cos theta) as (2, angle_count) rows and diag the multipliers' part of the KKT diagonal.
         self._kkt_cache: tuple | None = None
         # _kkt_system's one broadcast product: rows (-mu0, mu1), (mu1, mu0), (-l_s, l_s) times
         # (sin, cos) of the free angles; then row sums times (l_s, -l_s).
@@ -218,9 +218,9 @@ class ElasticaModel:
         return f, kkt
 
     def _kkt_parts(self, theta: np.ndarray, mu0: float, mu1: float, dx: float, dy: float):
-        """(f, kkt, trig, diag) of :meth:`_kkt_system`, trig the (2, N-1) rows sin, cos of theta
-        and diag l_s (-cos mu0 - sin mu1) of the free angles, the multipliers' part of the KKT
-        diagonal (kept for :meth:`_stable`, :meth:`points` and :meth:`jacobian`).
+        """(f, kkt, trig, diag) of :meth:`_kkt_system`, trig the (2, angle_count) rows sin, cos
+        of theta and diag l_s (-cos mu0 - sin mu1) of the free angles, the multipliers' part of
+        the KKT diagonal (kept for :meth:`_stable`, :meth:`points` and :meth:`jacobian`).
 
         The hot path of the planner (a few calls per control step): no fancy indexing, no
         matrix products with the difference operator D (D theta is a difference of
@@ -471,7 +471,7 @@ class ElasticaModel:
         return float(-self.compliance * eq.mu @ u)
 
     def jacobian(self, eq: Equilibrium, with_stretch: bool = False):
-        """Exact d(points)/d(poses) at an equilibrium: (2N, 6), points flattened row-major
+        """Exact d(points)/d(poses) at an equilibrium: (2 observed, 6), points flattened row-major
         (x1, y1, x2, ...), poses (x1, y1, phi1, x2, y2, phi2). With `with_stretch`, also the
         gradient (6,) of :meth:`stretch`."""
         theta, mu, ls = eq.theta, eq.mu, self.l_s

@@ -88,10 +88,7 @@ class EdgeChecker:
         self.model = model
         self.follow = Follower(model)
         self.fine_model = ElasticaModel(
-            FINE_SPLIT * (model.n - 1) + 1,
-            model.l_s / FINE_SPLIT,
-            ends=model.ends,
-            observed=model.observed,
+            FINE_SPLIT * (model.n - 1) + 1, model.l_s / FINE_SPLIT, ends=model.ends
         )
         self.fine_follow = Follower(self.fine_model)
         # `min_mode` is for a model with a segment per measured one: the softest mode of a

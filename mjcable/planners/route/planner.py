@@ -79,11 +79,14 @@ class RoutePlanner(Execution):
       with `model_resolution` segments per measured one: what a MuJoCo chain is), or "auto": the
       one whose equilibrium at the initial poses predicts the measured initial shape, "paper"
       only where it is more than twice as close (:data:`AUTO_ENDS_RATIO`), so a straight cable,
-      which both predict, gets "rod". Identification needs the paper's clamp.
+      which both predict (or one neither model finds an equilibrium for), gets "rod".
+      Identification needs the paper's clamp: where the model is the rod's it is off.
     - `model_resolution` (1): segments of the "rod" model per measured segment (its points
-      every k-th of the model's). On the frictionless chain the 10-point models hold the
-      shipped tasks' rest shapes on no branch of theirs, a "rod" model of 19 or more points
-      does (README, "The planners' shape model").
+      every k-th of the model's; the paper's clamp is always the N-point model). Given the
+      frictionless chain's rest shapes at the end of six shipped-task runs, the 10-point
+      models settle from them onto shapes 1-62 mm away (the paper's all six 6.8 mm or more), a
+      "rod" model of 19 points within 2.6 mm, of 28 within 1.0 mm (README, "The planners'
+      shape model").
     - `identify_rounds` (4; 0: off): at most this many fits of the closed loop's model to the
       shapes measured at rest (:mod:`~mjcable.planners.route.identify`), one at each stall of
       the last stage's closed loop while its error is above
@@ -96,7 +99,9 @@ class RoutePlanner(Execution):
       amplitude.
     - `refine_from` ("stall"): where the refinement's first relaxation is: at the poses where
       the closed loop stalled, or ("goal") at the plan's goal poses, where the model's
-      equilibrium is the desired shape (the loop on a table drags the cable away from them).
+      equilibrium is the desired shape (the loop on a table drags the cable away from them);
+      where the model's checks refuse the move there, or it does not fit the budget, at the
+      stall's (the diagnostic ``route_refine_from`` says which).
     - `refine_s` (40.0): simulated time the refinement may take from its start; no relaxation
       or step is begun that could end later. The runner's final-stage timeout (60 s by
       default) counts from the stage's start, and a run it ends fails whatever its error.
@@ -166,6 +171,11 @@ class RoutePlanner(Execution):
             raise ConfigError(
                 f"planner option model_resolution: expected a whole number from 1 to "
                 f"{MAX_RESOLUTION}, got {model_resolution!r}"
+            )
+        if model_ends == "paper" and model_resolution != 1:
+            raise ConfigError(
+                "planner option model_resolution: the paper's clamp is the N-point model "
+                f"(resolution 1), got {model_resolution!r}; it applies to model_ends=rod or auto"
             )
         self.model_ends, self.resolution = model_ends, int(model_resolution)
         check_choice("refine_from", refine_from, ("stall", "goal"))
@@ -332,6 +342,7 @@ class RoutePlanner(Execution):
         self._diag["route_refined_mm"] = (
             [round(e, 4) for e in self._refiner.errors_mm] if self._refiner else []
         )
+        self._diag["route_refine_from"] = self._refiner.started_at if self._refiner else None
         return {**self._diag, **self.inner.diagnostics()}
 
     # ------------------------------------------------------------------------------------------

@@ -85,6 +85,8 @@ class RelaxedNewton:
         self.errors_mm: list[float] = []  # relaxed mean error after each relaxation
         self._steps = 0  # control steps so far
         self.left = False  # the last relaxation took the cable off its branch
+        #: Where the first relaxation was: "goal" (the `start_at` poses) or "stall".
+        self.started_at: str | None = None
         #: The model's equilibrium at the last relaxed shape (fills occluded points meanwhile).
         self.eq: Equilibrium | None = None
 
@@ -117,6 +119,8 @@ class RelaxedNewton:
             if allowed and cost <= s.budget_steps:
                 measured = yield from self._move(g, target, measured)
                 g = target
+                self.started_at = "goal"
+        self.started_at = self.started_at or "stall"
         before = measured
         measured = yield from self._relax(g, measured)
         error = self._error(measured, desired)
