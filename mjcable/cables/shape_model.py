@@ -29,8 +29,8 @@ Two clamps (``ends``):
   the midpoint rule on [0, L], as the MuJoCo chain's "corrected" end capsules). Internally the
   grippers' angles are two more entries of theta, of no length: theta = (phi_1, theta_0 ..
   theta_{N-2}, phi_2). A tested closed form: equal and opposite end tangents bend it into a
-  circle; against a fine rod its error falls as the spacing squared, the paper clamp's as the
-  spacing.
+  circle; against the continuous elastica its error falls as the spacing squared, the paper
+  clamp's as the spacing.
 
 A model may have more points than are measured (``observed``): with n = k (N_obs - 1) + 1
 points, the N_obs observed ones are every k-th, those at arc lengths j L / (N_obs - 1) where a
@@ -194,13 +194,6 @@ class ElasticaModel:
         """Bending energy with unit-free weights k (E / k_b for a uniform cable)."""
         g = self._d @ theta - self.gamma0
         return 0.5 * float(np.sum(self.k * g * g))
-
-    def _full_theta(self, u: np.ndarray, poses: np.ndarray) -> np.ndarray:
-        theta = np.empty(self.angle_count)
-        theta[0] = poses[0, 2]
-        theta[-1] = poses[1, 2]
-        theta[1:-1] = u
-        return theta
 
     def _residual(self, theta: np.ndarray, mu: np.ndarray, poses: np.ndarray):
         """KKT residual F = (dE/du + C^T mu, h) and its Jacobian K in (u, mu)."""
@@ -374,7 +367,7 @@ class ElasticaModel:
         minimum the shape falls into, and Newton polishes it. Raises EquilibriumNotFound."""
         poses = np.asarray(poses, float)
         p = poses.ravel().tolist()
-        theta = np.empty(self.angle_count)  # _full_theta
+        theta = np.empty(self.angle_count)  # the poses' phi at the ends, theta0 between
         theta[0] = p[2]
         theta[-1] = p[5]
         theta[1:-1] = np.asarray(theta0, float)[1:-1]

@@ -16,14 +16,13 @@ class Follower:
     The equations are the model's (its weights, rest angles, l_s and end compliance)."""
 
     def __init__(self, model: ElasticaModel, tol: float = 1e-10, max_iter: int = 12):
-        d = model._d  # the model's difference operator over its theta (either clamp)
-        self.model, self.d, self.tol, self.max_iter = model, d, tol, max_iter
+        self.model, self.tol, self.max_iter = model, tol, max_iter
         self.real = model._real  # the entries of theta that are segments
-        self.h_ff = (d.T @ (model.k[:, None] * d))[1:-1, 1:-1]
-        self.m = m = model.angle_count - 2
-        self.template = np.zeros((m + 2, m + 2))
-        self.template[:m, :m] = self.h_ff
-        self.template[m:, m:] = -model.compliance * np.eye(2)
+        # The model's own constant blocks: the bending Hessian in the free angles, and the KKT
+        # matrix with it and the end spring's compliance.
+        self.h_ff = model._h_ff
+        self.m = model._m
+        self.template = model._kkt_template
 
     def margin(self, eq: Equilibrium, least: float) -> bool:
         """True when the softest mode (``ElasticaModel.softest_mode``) is at least `least`

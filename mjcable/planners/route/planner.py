@@ -166,8 +166,10 @@ class RoutePlanner(Execution):
             identify_rounds=identify_rounds,
         )
         check_choice("model_ends", model_ends, ("auto", *ENDS))
-        check_count("model_resolution", model_resolution)
-        if not 1 <= model_resolution <= MAX_RESOLUTION:
+        whole = isinstance(model_resolution, (int, np.integer)) and not isinstance(
+            model_resolution, bool
+        )
+        if not (whole and 1 <= model_resolution <= MAX_RESOLUTION):
             raise ConfigError(
                 f"planner option model_resolution: expected a whole number from 1 to "
                 f"{MAX_RESOLUTION}, got {model_resolution!r}"
