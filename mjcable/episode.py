@@ -39,6 +39,18 @@ _add_reduce = np.add.reduce
 MAX_MOVE_S = 1.0
 
 
+def planner_context(task: Task, config: Any) -> PlannerContext:
+    """What a planner may know of `task` run with `config` (a
+    :class:`~mjcable.runner.RunConfig`): the task's cable and setup, the control period, the
+    velocity bounds and the stage timeout."""
+    return PlannerContext.from_task(
+        task,
+        eta=np.asarray(config.eta, float),
+        dt=config.dt,
+        stage_timeout_s=config.stage_timeout_s,
+    )
+
+
 @dataclass
 class RunLog:
     """Time series of one run, for plots (kept out of result.json, written to log.npz)."""
@@ -142,9 +154,7 @@ class Episode:
     ):
         self.task, self.config = task, config
         self.wall0 = time.perf_counter()
-        self.context = PlannerContext.from_task(
-            task, eta=np.asarray(config.eta, float), dt=config.dt
-        )
+        self.context = planner_context(task, config)
         try:
             self.plant = make_plant(config.model, task, **config.plant_options)
         except RunFailure as exc:  # e.g. a chain too coarse to lie along the initial shape

@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 
 from mjcable.core.task import Task
-from mjcable.episode import Episode, RunLog
+from mjcable.episode import Episode, RunLog, planner_context
 from mjcable.errors import ConfigError, EquilibriumNotFound, PlannerFailure, RunFailure
 from mjcable.perception import Perception, Sensor
-from mjcable.planners import DEFAULT_ETA, PlannerContext, make_planner
+from mjcable.planners import DEFAULT_ETA, make_planner
 
 #: Bounds of the control period dt: a longer step could outlast the stall window and a stage's
 #: progress checks; a shorter one than any plant's simulation step cannot be honoured.
@@ -178,7 +178,7 @@ def run_task(
     or a plant that cannot be built for it, e.g. a chain too coarse for its shape)."""
     config = config or RunConfig()
     check_config(config, task)
-    context = PlannerContext.from_task(task, eta=np.asarray(config.eta, float), dt=config.dt)
+    context = planner_context(task, config)
     planner = make_planner(config.planner, context, **config.planner_options)
     episode = Episode(task, config, progress=progress, frame_sink=frame_sink, fps=fps)
     sensor = Sensor(config.perception, task.cable.points)

@@ -192,3 +192,49 @@ def test_route_refines_where_its_closed_loop_stalls_on_a_mismatched_cable(name, 
         assert summary["e_mean_mm"] == pytest.approx(kept, abs=1e-4)
     else:  # the loop takes the cable back from the poses kept, to about where it stalled
         assert summary["e_mean_mm"] <= max(start, kept) + 1e-3
+
+
+@pytest.mark.parametrize("timeout_s", [20.0, 30.0])
+def test_the_refinement_ends_before_the_runners_stage_timeout(timeout_s, monkeypatch):
+    """With a budget (refine_s) far beyond the runner's stage timeout, the refinement is cut to
+    end before it (the context carries the timeout): the last stage ends by the stall rule,
+    after at least one relaxation. Uncut, the same run is ended by the timeout."""
+    from conftest import QUASI_STATIC, TASKS
+
+    from mjcable.core.task import load_task
+    from mjcable.experiments.batch import mismatch_with_seed
+    from mjcable.planners.route.execution import Execution
+    from mjcable.runner import RunConfig, run_task
+
+    task = load_task(TASKS / "bmdeform-tc2.toml").with_mismatch(mismatch_with_seed(0))
+    options = {"refine_iterations": 8, "refine_mm": 1e-3, "refine_s": 600.0}
+    config = RunConfig(
+        model=QUASI_STATIC, planner="route", planner_options=options, stage_timeout_s=timeout_s
+    )
+    summary = run_task(task, config).summary
+    assert summary["route_refined_mm"], "the refinement ran"
+    assert summary["stage_ends"][-1]["end"] == "stalled", summary["stage_ends"]
+    monkeypatch.setattr(Execution, "_refine_settings", lambda self: self.refine)
+    uncut = run_task(task, config).summary
+    assert uncut["stage_ends"][-1]["end"] == "timeout", uncut["stage_ends"]
+    assert "did not converge" in uncut["reason"]
+
+
+def test_a_refinement_with_no_time_left_lets_the_closed_loop_go_on():
+    """A stage timeout that leaves no time for one relaxation when the loop stalls: no
+    refinement runs, and the run ends like any other (no exception escapes the planner)."""
+    from conftest import QUASI_STATIC, TASKS
+
+    from mjcable.core.task import load_task
+    from mjcable.experiments.batch import mismatch_with_seed
+    from mjcable.runner import RunConfig, run_task
+
+    task = load_task(TASKS / "bmdeform-tc2.toml").with_mismatch(mismatch_with_seed(0))
+    options = {"refine_iterations": 8, "refine_mm": 1e-3}
+    config = RunConfig(
+        model=QUASI_STATIC, planner="route", planner_options=options, stage_timeout_s=10.0
+    )
+    summary = run_task(task, config).summary
+    assert summary["route_refine_start_mm"] is not None  # the loop stalled: it was due
+    assert summary["route_refined_mm"] == []  # but had no time
+    assert summary["reason"] is None or "Traceback" not in summary["reason"]

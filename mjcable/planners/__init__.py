@@ -48,6 +48,9 @@ class PlannerContext:
     dt: float = 0.01  # control period, s
     q: float = 100.0  # Q = q * identity (Table 1)
     alpha: float = 0.5  # length-term weight (Table 1)
+    #: The runner's limit on one stage, s (it ends a stage then, busy or not); None: no limit
+    #: known. A planner with a long manoeuvre in a stage ends it before.
+    stage_timeout_s: float | None = None
 
     @classmethod
     def from_task(cls, task: Task, **overrides: Any) -> PlannerContext:
