@@ -61,3 +61,27 @@ class RodStaticPlant(QuasiStaticPlant):
         self.g = task.grasp_poses()
         self.eq = self.model.solve_from_points(self.g, task.initial)
         self.time = 0.0
+
+
+class LaidRodPlant(QuasiStaticPlant):
+    """A rod-clamped cable (three model segments per measured one) that lies in the task's
+    initial shape, whatever that is, until its grippers first move, as a cable laid on a
+    table with friction does; from then on it is at its own equilibrium for its poses."""
+
+    def __init__(self, task, **_):
+        n = task.cable.points
+        self.model = ElasticaModel(
+            3 * (n - 1) + 1, task.cable.segment_length / 3, ends="rod", observed=n
+        )
+        self.g = task.grasp_poses()
+        self.laid = np.array(task.initial, float)
+        self.eq = self.model.solve_from_points(self.g, task.initial)
+        self.time = 0.0
+
+    def measure(self):
+        return self.laid.copy() if self.laid is not None else self.eq.points.copy()
+
+    def move(self, target, duration):
+        if not np.array_equal(target, self.g):
+            self.laid = None
+        super().move(target, duration)

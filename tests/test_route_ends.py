@@ -37,7 +37,9 @@ def _task(ends: str):
 @pytest.mark.parametrize("ends", ["rod", "paper"])
 def test_auto_takes_the_clamp_that_predicts_the_initial_shape(ends):
     task = _task(ends)
-    planner = make_planner("route", PlannerContext.from_task(task), model_ends="auto")
+    # The task is made on the 10-point clamps: the rod model at one segment per measured one.
+    context = PlannerContext.from_task(task)
+    planner = make_planner("route", context, model_ends="auto", model_resolution=1)
     planner.reset(task.initial, task.grasp_poses())
     diag = planner.diagnostics()
     assert diag["route_model_ends"] == ends
@@ -66,7 +68,7 @@ def test_route_plans_a_rod_clamped_cable_to_its_own_goal_poses_with_the_rod_clam
     poses the task was made at (GOAL), where the paper's clamp plans to others; the run ends
     where the desired shape is, also with a model twice as fine as the cable."""
     task = _task("rod")
-    assert np.abs(_planned_goal(task, model_ends="auto") - GOAL).max() < 1e-6
+    assert np.abs(_planned_goal(task, model_ends="auto", model_resolution=1) - GOAL).max() < 1e-6
     assert np.abs(_planned_goal(task, model_ends="paper") - GOAL).max() > 5e-3
     for resolution in (1, 2):
         options = {"model_ends": "auto", "model_resolution": resolution}
@@ -105,4 +107,29 @@ def test_bad_model_options_name_the_option(option, value):
 def test_a_resolution_for_the_papers_clamp_is_refused():
     task = _task("paper")
     with pytest.raises(ConfigError, match="model_resolution"):
-        make_planner("route", PlannerContext.from_task(task), model_resolution=2)
+        make_planner(
+            "route", PlannerContext.from_task(task), model_ends="paper", model_resolution=2
+        )
+
+
+def test_auto_switches_to_the_rod_clamp_where_the_rest_shapes_say_so():
+    """A rod-clamped cable laid in a shape made on the paper's clamp (as friction holds one
+    on a table) fools "auto" at the start; at the first stall the rod's clamp predicts the rest
+    shapes (the laid one and the stalled one) better than the paper's model and its fit, and
+    steers from there: the run ends where the rod's clamp from the start ends it, not where the
+    paper's does."""
+    task = _task("paper")
+    runs = {}
+    for ends in ("auto", "rod", "paper"):
+        config = RunConfig(
+            model="qs_plant:LaidRodPlant", planner="route", planner_options={"model_ends": ends}
+        )
+        runs[ends] = run_task(task, config).summary
+    auto = runs["auto"]
+    assert auto["route_model_ends_mm"]["paper"] < auto["route_model_ends_mm"]["rod"]
+    first = auto["route_identified"][0]
+    assert first["switched_to"] == "rod" and auto["route_model_ends"] == "rod"
+    assert first["rod_mm"] < min(first["nominal_mm"], first["fitted_mm"])
+    assert auto["e_mean_mm"] == pytest.approx(runs["rod"]["e_mean_mm"], abs=1e-3)
+    assert abs(auto["e_mean_mm"] - runs["paper"]["e_mean_mm"]) > 0.02
+    assert "switched_to" not in str(runs["paper"]["route_identified"])

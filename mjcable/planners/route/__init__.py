@@ -67,25 +67,27 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
   turns back on itself while the runner is in its last stage can trip the runner's stall test
   (no progress of the poses or of the error for 1 s) and end the run early.
 
-Refinement (opt-in: `refine_iterations` > 0): where the last stage's closed loop has not
-bettered the measured error by 1 % for 20 control steps and it is above `refine_mm`, the
-grippers (first moved back to the plan's goal poses with `refine_from` "goal") dither so that
-the cable relaxes to its equilibrium at their poses (on a table, friction
-holds it where the loop dragged it), then take Newton steps on the relaxed shapes
+Refinement (`refine_iterations`, 8 by default; 0 turns it off): where the last stage's closed
+loop has not bettered the measured error by 1 % for 20 control steps and it is above
+`refine_mm`, the grippers (first moved back to the plan's goal poses with `refine_from` "goal",
+the default) dither so that the cable relaxes to its equilibrium at their poses (on a table,
+friction holds it where the loop dragged it), then take Newton steps on the relaxed shapes
 (:mod:`~mjcable.planners.route.refine`); the planner is busy meanwhile
-(:meth:`~mjcable.planners.base.Planner.busy`). Afterwards it holds the poses the refinement
-kept where their relaxed error is no larger (to 1 um) than the measured error it started
-from; otherwise the
-closed loop takes the cable back from where it is.
+(:meth:`~mjcable.planners.base.Planner.busy`). Afterwards it holds the poses the refinement kept
+where their relaxed error is no larger (to 1 um) than the measured error it started from;
+otherwise the closed loop takes the cable back from where it is. It ends, at the latest, 2 s
+before the runner's stage timeout (the context's `stage_timeout_s`), which would fail the run
+whatever its error.
 
-The shape model (`model_ends`, `model_resolution`): by default the paper's N-point elastica,
-its end segments along the grippers' phi (eqs. 6-7), which is the mass-spring cable's own
-statics. A MuJoCo chain, like any continuous rod, is clamped by its end *tangents*: with
-`model_ends` "rod" the model is :class:`~mjcable.cables.shape_model.ElasticaModel`'s
-second-order rod clamp, `model_resolution` segments per measured one, its every k-th point
-compared with the measured ones; "auto" takes the clamp that predicts the measured initial
-shape (the paper's only where it clearly does, as on the mass-spring cable). Everything above
-(goal, edges, search, closed loop, refinement) then runs on that model.
+The shape model (`model_ends`, `model_resolution`): the paper's N-point elastica, its end
+segments along the grippers' phi (eqs. 6-7), is the mass-spring cable's own statics. A MuJoCo
+chain, like any continuous rod, is clamped by its end *tangents*: with `model_ends` "rod" the
+model is :class:`~mjcable.cables.shape_model.ElasticaModel`'s second-order rod clamp,
+`model_resolution` (3) segments per measured one, its every k-th point compared with the
+measured ones. "auto", the default, takes the clamp whose equilibrium is nearer the measured
+initial shape (the rod's on a tie, as for a straight cable), and switches from the paper's to
+the rod's where the identification below finds that the rod's predicts the shapes at rest
+better. Everything above (goal, edges, search, closed loop, refinement) runs on that model.
 
 Identification (`identify_rounds`, 4 by default; 0 turns it off; only for a cable whose
 measured end chords lie along the grippers' phi at the start, within 0.01 rad, as the model's
@@ -100,8 +102,9 @@ steers the closed loop from there, and the planner is busy until it stalls again
 at rest (one creeping on a table with friction), or hidden points (filled in by a model), end
 the identification and the loop goes on.
 A cable that neither the nominal model nor a fit predicts within 0.5 mm before any fit was kept
-(a finer chain) ends it too, and the grippers hold where the loop stalled (a stalled loop kept
-going after the hold drifted into a snap), or any refinement starts. A loop with the
+(a finer chain) ends it too: on "auto", the rod's clamp steers from there where it predicts
+those shapes better than both; otherwise the grippers hold where the loop stalled (a stalled
+loop kept going after the hold drifted into a snap), or any refinement starts. A loop with the
 nominal Jacobian on a cable with scattered joints stops where the *model's* error gradient
 vanishes; with the fitted one, where the cable's does. Up to `identify_rounds` rounds, then any
 refinement.

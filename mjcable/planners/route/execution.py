@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -14,7 +14,7 @@ from mjcable.cables.shape_model import EquilibriumNotFound
 from mjcable.core.metrics import point_errors
 from mjcable.planners.base import Planner
 from mjcable.planners.route.identify import fit_joint_model, prediction_error
-from mjcable.planners.route.refine import RelaxedNewton
+from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
 
 #: While the measured shape is far from the model's, test where it settles on the model at most
 #: this often (control steps): one more equilibrium solve, not needed every step.
@@ -27,6 +27,10 @@ HANDOVER_STEPS = 20
 #: stall window, which a cable that slips back after its best (seen: 1.02 -> 1.27 mm in 0.26 s)
 #: trips early.
 REFINE_STEPS = 20
+#: A refinement ends this long before the runner's stage timeout (the context's
+#: `stage_timeout_s`): after it the grippers hold still, and the runner's stall rule needs its
+#: window (1 s by default) to end the stage, which a timeout would fail whatever its error.
+STAGE_END_MARGIN_S = 2.0
 #: Identify the model only at a stall farther than this (mean, mm) from the desired shape: a
 #: loop on a plant like its model ends at 0.01-0.03 mm.
 IDENTIFY_ABOVE_MM = 0.05
@@ -60,7 +64,8 @@ class Stage:
 class Execution(Planner):
     """The closed-loop half of :class:`~mjcable.planners.route.RoutePlanner`, which holds the
     plan (`_stages`, `_internal`, `_cursor`, ...), the model frame (`_model_start`, `_to_model`),
-    `search`, `checks`, `inner` and builds stages (`_stages_from`)."""
+    `search`, `checks`, `inner`, builds stages (`_stages_from`) and may change its clamp
+    (`_switch_to_rod`)."""
 
     def perceive(self, seen: np.ndarray) -> np.ndarray:
         """Occluded points (NaN rows) from the model's shape at the poses just reached: the
@@ -87,6 +92,8 @@ class Execution(Planner):
 
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         poses = np.asarray(poses, float)
+        if self._is_final(profile):
+            self._final_steps += 1
         if self._refining is not None:
             try:
                 return self._refining.send(measured)
@@ -144,7 +151,7 @@ class Execution(Planner):
         pending = self._rounds_left > 0 or self._identifying or self._refine_pending()
         if not pending or self._desired is None:
             return None
-        if not (profile is self._desired or np.array_equal(profile, self._desired)):
+        if not self._is_final(profile):
             return None
         if self._stages and not self._delegate and self._cursor <= len(self._internal) - 1:
             return None  # still on the way: the closed loop has not taken over
@@ -154,6 +161,20 @@ class Execution(Planner):
             return None
         self._closed_steps += 1
         return error if self._closed_steps >= REFINE_STEPS else None
+
+    def _is_final(self, profile: np.ndarray) -> bool:
+        """`profile` is the runner's last stage's: the desired shape."""
+        desired = self._desired
+        return desired is not None and (profile is desired or np.array_equal(profile, desired))
+
+    def _refine_settings(self) -> RefineSettings:
+        """The refinement's settings, its budget cut to end `STAGE_END_MARGIN_S` before the
+        runner's stage timeout (counted from the last stage's start) where the context has one."""
+        limit = self.context.stage_timeout_s
+        if limit is None:
+            return self.refine
+        left = int((limit - STAGE_END_MARGIN_S) / self.context.dt) - self._final_steps
+        return replace(self.refine, budget_steps=max(0, min(self.refine.budget_steps, left)))
 
     def _error(self, measured: np.ndarray) -> float:
         """The measured shape's mean point distance to the desired shape, m."""
@@ -230,10 +251,12 @@ class Execution(Planner):
             self._identifying = True
             self._fitted = True
         elif not self._fitted and not nominal <= IDENTIFY_FIT_MM * 1e-3:
-            # Neither the nominal model nor a fit describes this cable (a finer chain): stop.
+            # Neither the nominal model nor a fit describes this cable (a finer chain): steer
+            # by the rod's clamp where it describes the rest shapes better, or stop.
             # Otherwise the model that steers is good enough, and the loop, maybe only slow
             # (seen at 0.38 mm on a plant equal to the model), goes on.
-            self._end_identification(poses, measured)
+            if not self._switch_to_rod(measured, poses, min(nominal, error)):
+                self._end_identification(poses, measured)
 
     def _end_identification(self, poses: np.ndarray, measured: np.ndarray) -> None:
         """No model to steer by: hold the poses where the loop stalled, and the runner's stall
@@ -251,7 +274,7 @@ class Execution(Planner):
         refiner = RelaxedNewton(
             self.context,
             self.inner.model,
-            self.refine,
+            self._refine_settings(),
             self.search.scale,
             self._to_model,
             np.random.default_rng(self._refine_seed),
@@ -260,7 +283,11 @@ class Execution(Planner):
         self._refiner = refiner
         goal = self._internal[-1].poses if self._refine_from_goal and self._internal else None
         self._refining = refiner.run(measured, poses, self._desired, start_at=goal)
-        return next(self._refining)
+        try:
+            return next(self._refining)
+        except StopIteration:  # not even one relaxation fits in the time left: the loop goes on
+            self._refining = None
+            return self.inner.plan(measured, poses, self._desired)
 
     def _stage_of(self, profile: np.ndarray) -> int:
         for k, stage in enumerate(self._stages):

@@ -21,15 +21,20 @@ from mjcable.planners.options import check_choice, check_count, check_number
 from mjcable.planners.route.checks import EdgeChecker, Plan
 from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage, mm_or_none
 from mjcable.planners.route.goal import goal_equilibrium
-from mjcable.planners.route.identify import CLAMP_TOLERANCE, clamp_mismatch
+from mjcable.planners.route.identify import CLAMP_TOLERANCE, clamp_mismatch, prediction_error
 from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
 from mjcable.planners.route.search import RouteSearch
 
-#: On `model_ends` "auto", the paper's clamp is taken only where its equilibrium is less than
-#: this fraction as far from the measured initial shape as the rod's: the mass-spring cable is
-#: the paper's clamp exactly (0 against millimetres); a MuJoCo chain at rest is the rod's; a
-#: straight cable tells them apart not at all and is taken for a rod, as a real cable is.
-AUTO_ENDS_RATIO = 0.5
+#: On `model_ends` "auto", the paper's clamp is taken only where its equilibrium is nearer the
+#: measured initial shape than the rod's by more than this (m): the mass-spring cable is the
+#: paper's clamp (0 against millimetres; with the mismatch's natural curvature and scatter
+#: 0.69 against 1.28 mm), a MuJoCo chain at rest is the rod's (0.2-1.5 mm against 0.8-17 mm);
+#: a straight cable, which both predict alike, is taken for a rod, as a real cable is.
+AUTO_TIE_M = 1e-6
+#: `model_resolution` on the rod's clamp unless given: 28 model points for 10 measured ones
+#: keep a 20-capsule chain's frictionless rest shapes within 1.0 mm (19: 2.6 mm); README, "The
+#: planners' shape model".
+DEFAULT_RESOLUTION = 3
 #: The finest `model_resolution`: the model's dense KKT solves grow as its points cubed (at 10
 #: measured points, 91 model points).
 MAX_RESOLUTION = 10
@@ -67,22 +72,27 @@ class RoutePlanner(Execution):
       model's shape at the commanded poses is this close (mean) to the goal, or once the
       measured error has not improved for 20 control steps.
     - `final_options` (None): keyword options of the inner `equilibrium` planner.
-    - `refine_iterations` (0: off): Newton steps of the refinement on the relaxed cable
-      (:mod:`~mjcable.planners.route.refine`) where the last stage's closed loop stalls; off by
-      default: on 25 tasks at friction 0.3 (README, "Tried against the friction stalls") it
-      made 3 more successes and one failure on `mujoco`, 3 more on `mujoco-iiwa`, but runs
-      whose closed loop had stalled 0.7-2.2 mm off ended 28-38 mm off (3 on `mujoco`, 2 with
-      the arms).
-    - `model_ends` ("paper"): the shape model's clamp (:data:`~mjcable.cables.shape_model.ENDS`):
+    - `refine_iterations` (8; 0: off): Newton steps of the refinement on the relaxed cable
+      (:mod:`~mjcable.planners.route.refine`) where the last stage's closed loop stalls. On a
+      table with friction it is what reaches the last millimetres (README, "The planners'
+      shape model"); on a plant like the model the loop converges below `refine_mm` and it
+      never starts.
+    - `model_ends` ("auto"): the shape model's clamp (:data:`~mjcable.cables.shape_model.ENDS`):
       "paper" (the end segments along phi, eqs. 6-7: the mass-spring cable's statics, one model
       segment per measured one), "rod" (the end tangents along phi, a continuous rod's clamp,
       with `model_resolution` segments per measured one: what a MuJoCo chain is), or "auto": the
-      one whose equilibrium at the initial poses predicts the measured initial shape, "paper"
-      only where it is more than twice as close (:data:`AUTO_ENDS_RATIO`), so a straight cable,
-      which both predict (or one neither model finds an equilibrium for), gets "rod".
-      Identification needs the paper's clamp: where the model is the rod's it is off.
-    - `model_resolution` (1): segments of the "rod" model per measured segment (its points
-      every k-th of the model's; the paper's clamp is always the N-point model). Given the
+      one whose equilibrium at the initial poses is nearer the measured initial shape, "rod"
+      on a tie (:data:`AUTO_TIE_M`): a straight cable, which both predict, or one neither model
+      finds an equilibrium for. On a table with friction the measured initial shape is the
+      one laid down, not the cable's own rest shape: a chain laid in a shape made on the paper's
+      clamp gets "paper" (bideform-tc3 on the default MuJoCo chain). Identification needs the
+      paper's clamp: where the model is the rod's it is off. On "auto", where the paper's
+      model and its fit both fail to predict the shapes measured at rest and the rod's clamp
+      predicts them better, the planner steers by the rod's from there (``route_identified``
+      records ``switched_to``).
+    - `model_resolution` (:data:`DEFAULT_RESOLUTION`, 3): segments of the "rod" model per
+      measured segment (its points every k-th of the model's; the paper's clamp is always the
+      N-point model, and refuses any other). Given the
       frictionless chain's rest shapes at the end of six shipped-task runs, the 10-point
       models settle from them onto shapes 1-62 mm away (the paper's all six 6.8 mm or more), a
       "rod" model of 19 points within 2.6 mm, of 28 within 1.0 mm (README, "The planners'
@@ -97,14 +107,16 @@ class RoutePlanner(Execution):
     - `dither_mm` (5.0) and `dither_rad` (0.01): the dither's full amplitude per translation
       and angle; each cycle's period is the shortest the velocity bounds allow for its
       amplitude.
-    - `refine_from` ("stall"): where the refinement's first relaxation is: at the poses where
-      the closed loop stalled, or ("goal") at the plan's goal poses, where the model's
-      equilibrium is the desired shape (the loop on a table drags the cable away from them);
-      where the model's checks refuse the move there, or it does not fit the budget, at the
+    - `refine_from` ("goal"): where the refinement's first relaxation is: at the plan's goal
+      poses, where the model's equilibrium is the desired shape (the loop on a table drags the
+      cable away from them), or ("stall") at the poses where the closed loop stalled; where the
+      model's checks refuse the move to the goal, or it does not fit the budget, at the
       stall's (the diagnostic ``route_refine_from`` says which).
-    - `refine_s` (40.0): simulated time the refinement may take from its start; no relaxation
-      or step is begun that could end later. The runner's final-stage timeout (60 s by
-      default) counts from the stage's start, and a run it ends fails whatever its error.
+    - `refine_s` (55.0): simulated time the refinement may take from its start; no relaxation
+      or step is begun that could end later. It ends
+      :data:`~mjcable.planners.route.execution.STAGE_END_MARGIN_S` before the context's
+      `stage_timeout_s` (the runner's, counted from the last stage's start) at the latest: a
+      stage the runner times out fails whatever its error.
     """
 
     def __init__(
@@ -130,14 +142,14 @@ class RoutePlanner(Execution):
         handover_mm: float = 1.0,
         final_options: Mapping[str, Any] | None = None,
         refine_mm: float = 0.5,
-        refine_iterations: int = 0,
+        refine_iterations: int = 8,
         dither_mm: float = 5.0,
         dither_rad: float = 0.01,
-        refine_s: float = 40.0,
+        refine_s: float = 55.0,
         identify_rounds: int = 4,
-        model_ends: str = "paper",
-        model_resolution: int = 1,
-        refine_from: str = "stall",
+        model_ends: str = "auto",
+        model_resolution: int | None = None,
+        refine_from: str = "goal",
     ):
         _check_options(
             min_mode=min_mode,
@@ -166,6 +178,8 @@ class RoutePlanner(Execution):
             identify_rounds=identify_rounds,
         )
         check_choice("model_ends", model_ends, ("auto", *ENDS))
+        if model_resolution is None:
+            model_resolution = 1 if model_ends == "paper" else DEFAULT_RESOLUTION
         whole = isinstance(model_resolution, (int, np.integer)) and not isinstance(
             model_resolution, bool
         )
@@ -253,6 +267,7 @@ class RoutePlanner(Execution):
         self._held: np.ndarray | None = None  # its poses, held once it has ended (if better)
         self._error_before_refining = math.inf
         self._best_closed, self._closed_steps = math.inf, 0  # the last stage's closed loop
+        self._final_steps = 0  # control steps so far in the runner's last stage
         # Shapes measured at rest and their commanded poses: the identification's data.
         self._rest_shapes: list[np.ndarray] = []
         self._rest_poses: list[np.ndarray] = []
@@ -302,8 +317,7 @@ class RoutePlanner(Execution):
 
     def _choose_ends(self, measured: np.ndarray, poses: np.ndarray) -> str:
         """The `model_ends` option, or on "auto" the clamp whose equilibrium at `poses` is
-        nearer (mean) the measured shape: "paper" only where it is less than AUTO_ENDS_RATIO
-        as far as the rod's."""
+        nearer (mean) the measured shape: "paper" only where nearer by more than AUTO_TIE_M."""
         self._ends_mm: dict[str, float | None] = {}
         if self.model_ends != "auto":
             return self.model_ends
@@ -315,7 +329,40 @@ class RoutePlanner(Execution):
             except EquilibriumNotFound:
                 errors[ends] = math.inf
             self._ends_mm[ends] = mm_or_none(errors[ends])
-        return "paper" if errors["paper"] < AUTO_ENDS_RATIO * errors["rod"] else "rod"
+        return "paper" if errors["paper"] < errors["rod"] - AUTO_TIE_M else "rod"
+
+    def _switch_to_rod(self, measured: np.ndarray, poses: np.ndarray, beaten: float) -> bool:
+        """On `model_ends` "auto", where the paper's clamp was taken: if the rod's clamp
+        predicts the shapes measured at rest (the initial one and the stalls) better than
+        `beaten` (m; the paper's nominal model and its fit), steer by the rod's from here. On
+        a table with friction a cable laid in a shape made on the paper's clamp stays in it,
+        and "auto" takes the paper's at the start; the stalls are the cable's own. The plan's
+        goal poses become the rod model's (the refinement from the goal starts there), and the
+        identification, which needs the paper's clamp, ends. False where it stays as it was."""
+        if self.model_ends != "auto" or self.model.ends != "paper" or self._desired is None:
+            return False
+        rod = self._shape_model("rod")
+        rod_error = prediction_error(rod, self._rest_shapes, self._rest_poses)
+        self._diag["route_identified"][-1]["rod_mm"] = mm_or_none(rod_error)
+        if not rod_error < beaten:
+            return False
+        try:
+            here = rod.solve_from_points(self._to_model(poses), measured)
+            goal = goal_equilibrium(rod, here, self._desired, self.context.dof, self.length)
+        except EquilibriumNotFound:
+            return False
+        self.model = rod
+        self.checks.use_model(rod)
+        self.inner.model = rod
+        self.inner.reset(measured, poses)
+        self._rounds_left = 0
+        self._track = None
+        if self._internal:
+            last = self._internal[-1]
+            self._internal[-1] = Stage(last.profile, self._to_command(goal.poses))
+        self._diag["route_identified"][-1]["switched_to"] = "rod"
+        self._diag["route_model_ends"] = "rod"  # the clamp that steers from here
+        return True
 
     def _shape_model(self, ends: str) -> ElasticaModel:
         """The planner's model with the clamp `ends`: "paper" with a segment per measured one
