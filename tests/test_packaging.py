@@ -34,7 +34,7 @@ def test_packaged_data_is_found_through_the_package_not_the_cwd(tmp_path, monkey
         "demo.xml",
     }
     sets = {p.name for p in resources.benchmarks_dir().iterdir() if p.is_dir()}
-    assert {"reconfig-chain", "reconfig-mass-spring"} <= sets
+    assert {"reconfig-chain", "reconfig-mass-spring", "reconfig-table-chain"} <= sets
     path = resources.shipped_task("bideform-tc2")
     assert path == PACKAGE / "data" / "tasks" / "bideform-tc2.toml"
     assert load_task(path).name == "bideform-tc2"

@@ -13,7 +13,11 @@ from conftest import REPO
 from mjcable.core.task import SETUPS, find_tasks, task_to_toml, tomllib
 from mjcable.experiments import benchgen
 
-SETS = {"reconfig-mass-spring": ("mass-spring", 1), "reconfig-chain": ("mujoco-paper-ends", 2)}
+SETS = {
+    "reconfig-mass-spring": ("mass-spring", 1),
+    "reconfig-chain": ("mujoco-paper-ends", 2),
+    "reconfig-table-chain": ("mujoco", 3),
+}
 COUNT = 208
 SAMPLE = (0, 4, 13, 57, 120, 207)
 

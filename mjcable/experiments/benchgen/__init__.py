@@ -13,7 +13,8 @@ Models (``--model``): ``mass-spring``, the N-point discrete elastica the `equili
 also uses (:class:`~mjcable.cables.shape_model.ElasticaModel`); ``mujoco``, the statics of the
 MuJoCo plants' default 20-capsule chain, second-order ends
 (:func:`~mjcable.cables.statics.corrected_chain_statics`, a 39-point half-length grid with rigid
-capsule middles: the chain on a frictionless table); ``mujoco-paper-ends``, the chain with the
+capsule middles: the chain on a frictionless table; the published reconfig-table-chain set);
+``mujoco-paper-ends``, the chain with the
 paper's rigid end capsules (:func:`~mjcable.cables.statics.chain_statics`, a 21-point elastica;
 the published reconfig-chain set). The chain models are observed at the task's N points evenly
 spaced by arc length, as the MuJoCo plants measure them. Their fold margin and bend limit count
