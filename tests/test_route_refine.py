@@ -238,3 +238,53 @@ def test_a_refinement_with_no_time_left_lets_the_closed_loop_go_on():
     assert summary["route_refine_start_mm"] is not None  # the loop stalled: it was due
     assert summary["route_refined_mm"] == []  # but had no time
     assert summary["reason"] is None or "Traceback" not in summary["reason"]
+
+
+def test_the_scatter_floor_of_noisy_shapes_is_their_mean_noise_distance():
+    """Shapes of a still cable with Gaussian noise sigma per coordinate: the floor is the mean
+    distance of one noisy point from its true place, sigma sqrt(pi / 2) (the Rayleigh mean),
+    computed here from a large sample of the noise itself, not from the planner's formula."""
+    from collections import deque
+
+    rng = np.random.default_rng(3)
+    sigma = 0.5e-3
+    cable = np.column_stack([np.linspace(0, L, N), np.zeros(N)])
+    planner = make_planner("route", PlannerContext(N, L, "BIDeform"))
+    planner._stall_window = deque(
+        (cable + rng.normal(0, sigma, cable.shape) for _ in range(21)), maxlen=21
+    )
+    sample = np.linalg.norm(rng.normal(0, sigma, (200000, 2)), axis=1).mean()
+    assert planner._scatter_floor() == pytest.approx(sample, rel=0.12)
+    planner._stall_window = deque([cable, cable.copy()], maxlen=21)  # still and exact
+    assert planner._scatter_floor() == 0.0
+
+
+def test_noisy_measurements_do_not_start_the_refinement():
+    """Perception noise of 0.5 mm puts a cable at the goal 0.6 mm off as measured, above
+    `refine_mm`: the refinement does not start (the diagnostics say why) and the run is the
+    one without refinement, to the bit. Where the scatter is not looked at, it starts."""
+    from conftest import TASKS
+
+    from mjcable.core.task import load_task
+    from mjcable.perception import Perception
+    from mjcable.planners.route import execution
+    from mjcable.runner import RunConfig, run_task
+
+    task = load_task(TASKS / "bideform-tc2.toml")
+
+    def run(**options):
+        config = RunConfig(
+            model="mass-spring",
+            planner="route",
+            planner_options=options,
+            perception=Perception(noise_mm=0.5, seed=0),
+        )
+        return run_task(task, config).summary
+
+    default, off = run(), run(refine_iterations=0)
+    assert default["route_refined_mm"] == [] and default["route_refine_start_mm"] is None
+    assert default["route_refine_skipped"].startswith("measured shapes scatter")
+    assert default["final_shape"] == off["final_shape"]
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(execution, "STEADY_FRACTION", math.inf)
+        assert run()["route_refined_mm"] != []

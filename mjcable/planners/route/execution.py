@@ -31,6 +31,12 @@ REFINE_STEPS = 20
 #: `stage_timeout_s`): after it the grippers hold still, and the runner's stall rule needs its
 #: window (1 s by default) to end the stage, which a timeout would fail whatever its error.
 STAGE_END_MARGIN_S = 2.0
+#: The refinement judges its steps by single measured shapes; it starts only where the
+#: measurement's own scatter, as a mean point distance (:meth:`Execution._scatter_floor`), is
+#: below this fraction of `refine_mm`. With perception noise of sigma 0.5 mm a shape exactly at
+#: the goal measures 0.63 mm off (sigma sqrt(pi / 2)), above the 0.5 mm `refine_mm`: the
+#: refinement would chase the noise (seen: 0.02 -> 1.2 mm on the mass-spring cable).
+STEADY_FRACTION = 0.5
 #: Identify the model only at a stall farther than this (mean, mm) from the desired shape: a
 #: loop on a plant like its model ends at 0.01-0.03 mm.
 IDENTIFY_ABOVE_MM = 0.05
@@ -117,7 +123,7 @@ class Execution(Planner):
             if self._rounds_left > 0 and stalled > IDENTIFY_ABOVE_MM * 1e-3:
                 self._resting = self._rest_then_identify(measured, poses)
                 return next(self._resting)
-            elif self._refine_pending() and stalled > self.refine_above:
+            elif self._may_refine(stalled):
                 return self._start_refinement(measured, poses)
         if self._delegate or not self._stages:
             return self.inner.plan(measured, poses, profile)
@@ -155,6 +161,7 @@ class Execution(Planner):
             return None
         if self._stages and not self._delegate and self._cursor <= len(self._internal) - 1:
             return None  # still on the way: the closed loop has not taken over
+        self._stall_window.append(np.array(measured, float))
         error = self._error(measured)
         if error < 0.99 * self._best_closed:
             self._best_closed, self._closed_steps = error, 0
@@ -182,6 +189,29 @@ class Execution(Planner):
 
     def _refine_pending(self) -> bool:
         return self.refine.iterations > 0 and not self._refined
+
+    def _may_refine(self, error: float) -> bool:
+        """The refinement starts at a stall `error` (m) above `refine_mm` where the measured
+        shapes are steady enough to judge its steps by (:data:`STEADY_FRACTION`)."""
+        if not (self._refine_pending() and error > self.refine_above):
+            return False
+        floor = self._scatter_floor()
+        if floor <= STEADY_FRACTION * self.refine_above:
+            return True
+        self._diag["route_refine_skipped"] = f"measured shapes scatter {floor * 1e3:.3f} mm"
+        return False
+
+    def _scatter_floor(self) -> float:
+        """The mean point distance (m) by which one measured shape scatters about the cable,
+        from the stall window's successive shapes: each point's step between two of them has
+        variance 4 sigma^2 (two coordinates, two draws) if the cable stands still, and the mean
+        distance of one draw is sigma sqrt(pi / 2). The cable's own motion adds to it."""
+        shapes = np.asarray(self._stall_window)
+        if len(shapes) < 2:
+            return 0.0
+        steps = np.diff(shapes, axis=0)
+        sigma = math.sqrt(float((steps**2).sum(axis=-1).mean()) / 4.0)
+        return sigma * math.sqrt(math.pi / 2.0)
 
     def _rest_then_identify(self, measured: np.ndarray, poses: np.ndarray):
         """Hold the poses until the cable rests, then :meth:`_identify`; where it does not rest
@@ -264,8 +294,7 @@ class Execution(Planner):
         the frictionless chain after a hold: 1.6 mm into a snap, 37 mm); a refinement, if on and
         the error is above its `refine_mm`, starts at the next stall instead."""
         self._rounds_left = 0
-        error = self._error(measured)
-        if not (self._refine_pending() and error > self.refine_above):
+        if not self._may_refine(self._error(measured)):
             self._held = np.array(poses, float)
 
     def _start_refinement(self, measured: np.ndarray, poses: np.ndarray) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Mapping
 from typing import Any
 
@@ -19,7 +20,13 @@ from mjcable.planners import PlannerContext
 from mjcable.planners.equilibrium import EquilibriumPlanner
 from mjcable.planners.options import check_choice, check_count, check_number
 from mjcable.planners.route.checks import EdgeChecker, Plan
-from mjcable.planners.route.execution import SETTLE_EVERY, Execution, Stage, mm_or_none
+from mjcable.planners.route.execution import (
+    REFINE_STEPS,
+    SETTLE_EVERY,
+    Execution,
+    Stage,
+    mm_or_none,
+)
 from mjcable.planners.route.goal import goal_equilibrium
 from mjcable.planners.route.identify import CLAMP_TOLERANCE, clamp_mismatch, prediction_error
 from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
@@ -267,6 +274,7 @@ class RoutePlanner(Execution):
         self._held: np.ndarray | None = None  # its poses, held once it has ended (if better)
         self._error_before_refining = math.inf
         self._best_closed, self._closed_steps = math.inf, 0  # the last stage's closed loop
+        self._stall_window: deque[np.ndarray] = deque(maxlen=REFINE_STEPS + 1)  # its shapes
         self._final_steps = 0  # control steps so far in the runner's last stage
         # Shapes measured at rest and their commanded poses: the identification's data.
         self._rest_shapes: list[np.ndarray] = []
