@@ -85,3 +85,29 @@ class LaidRodPlant(QuasiStaticPlant):
         if not np.array_equal(target, self.g):
             self.laid = None
         super().move(target, duration)
+
+
+class StickyPlant(QuasiStaticPlant):
+    """A crude table with static friction: the measured cable is halfway between its
+    equilibrium now and the one where it was last freed, so it lags the grippers' moves more the
+    farther they go; grippers that reverse direction twice (a dither) free it, and it is at
+    its equilibrium until they move on."""
+
+    def __init__(self, task, **_):
+        super().__init__(task)
+        self.freed = self.eq.points.copy()
+        self.velocity = np.zeros((2, 3))
+        self.reversals = 0
+
+    def measure(self):
+        return 0.5 * (self.eq.points + self.freed)
+
+    def move(self, target, duration):
+        velocity = np.asarray(target, float) - self.g
+        if np.any(velocity * self.velocity < 0):
+            self.reversals += 1
+        if np.any(velocity != 0):
+            self.velocity = velocity
+        super().move(target, duration)
+        if self.reversals >= 2:
+            self.freed, self.reversals = self.eq.points.copy(), 0

@@ -250,13 +250,11 @@ def test_the_scatter_floor_of_noisy_shapes_is_their_mean_noise_distance():
     sigma = 0.5e-3
     cable = np.column_stack([np.linspace(0, L, N), np.zeros(N)])
     planner = make_planner("route", PlannerContext(N, L, "BIDeform"))
-    planner._stall_window = deque(
-        (cable + rng.normal(0, sigma, cable.shape) for _ in range(21)), maxlen=21
-    )
+    window = deque((cable + rng.normal(0, sigma, cable.shape) for _ in range(21)), maxlen=21)
     sample = np.linalg.norm(rng.normal(0, sigma, (200000, 2)), axis=1).mean()
-    assert planner._scatter_floor() == pytest.approx(sample, rel=0.12)
-    planner._stall_window = deque([cable, cable.copy()], maxlen=21)  # still and exact
-    assert planner._scatter_floor() == 0.0
+    assert planner._scatter_floor(window) == pytest.approx(sample, rel=0.12)
+    still = deque([cable, cable.copy()], maxlen=21)  # still and exact
+    assert planner._scatter_floor(still) == 0.0
 
 
 def test_noisy_measurements_do_not_start_the_refinement():
@@ -288,3 +286,34 @@ def test_noisy_measurements_do_not_start_the_refinement():
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(execution, "STEADY_FRACTION", math.inf)
         assert run()["route_refined_mm"] != []
+
+
+def test_a_cable_lagging_on_the_way_is_relaxed_at_the_planned_poses():
+    """On a cable that static friction holds behind its equilibrium (tests/qs_plant.py), the
+    planner relaxes it at planned poses where it lags the model by more than `relax_mm`, and
+    the relaxation frees it (the next measured shape is the equilibrium). On the cable without
+    friction, and with `relax_mm=0`, no relaxation."""
+    from conftest import TASKS
+
+    from mjcable.core.task import load_task
+    from mjcable.runner import RunConfig, run_task
+
+    task = load_task(TASKS / "bmdeform-tc4.toml")
+
+    def run(plant, **options):
+        config = RunConfig(model=f"qs_plant:{plant}", planner="route", planner_options=options)
+        return run_task(task, config).summary
+
+    sticky = run("StickyPlant")
+    lags = sticky["route_relaxed_lags_mm"]
+    assert lags and min(lags) > 1.0, lags
+    assert len(lags) < sticky["route_stages"]  # at most once per planned pose, not the last
+    unrelaxed = run("StickyPlant", relax_mm=0.0)
+    assert "route_relaxed_lags_mm" not in unrelaxed
+
+    def worst_stage_end(summary):
+        return max(end["e_profile_mm"] for end in summary["stage_ends"])
+
+    # freed at the planned poses, the cable ends each stage near its profile; held, far off
+    assert worst_stage_end(sticky) < 0.25 * worst_stage_end(unrelaxed)
+    assert "route_relaxed_lags_mm" not in run("QuasiStaticPlant")

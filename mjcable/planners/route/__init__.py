@@ -66,6 +66,12 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
   moving, and its last stage (the desired shape) is the same in both. A replanned path that
   turns back on itself while the runner is in its last stage can trip the runner's stall test
   (no progress of the poses or of the error for 1 s) and end the run early.
+- On a table, friction holds the cable behind the equilibrium the grippers move it along, and
+  the lag grows from leg to leg until it is dragged across a fold. At each planned pose but
+  the last, where the measured shape is farther than `relax_mm` (mean, less the measurement's
+  own scatter) from the model's equilibrium there, the grippers first dither about the pose
+  and hold (the refinement's relaxation, below), and that stage's closed loop is left out:
+  it would drag the cable again; the runner's stall rule ends the stage.
 
 Refinement (`refine_iterations`, 8 by default; 0 turns it off): where the last stage's closed
 loop has not bettered the measured error by 1 % for 20 control steps and it is above

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -94,12 +95,19 @@ class Execution(Planner):
         """True while a refinement dithers or steps (its error does not fall within a window),
         and while the closed loop moves toward a fitted model's fixed point (it may first pass
         shapes no better than the stall it left)."""
-        return self._refining is not None or self._resting is not None or self._identifying
+        busy = self._refining is not None or self._resting is not None or self._identifying
+        return busy or self._relaxing is not None
 
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         poses = np.asarray(poses, float)
         if self._is_final(profile):
             self._final_steps += 1
+        self._recent.append(np.array(measured, float))
+        if self._relaxing is not None:
+            try:
+                return self._relaxing.send(measured)
+            except StopIteration:
+                self._relaxing = None
         if self._refining is not None:
             try:
                 return self._refining.send(measured)
@@ -131,6 +139,9 @@ class Execution(Planner):
         last = len(self._internal) - 1
         cap = last if (self._replanned or stage == len(self._stages) - 1) else stage
         while self._cursor <= cap and np.array_equal(poses, self._internal[self._cursor].poses):
+            if self._lags(measured, poses):
+                self._relaxing = self._relaxation(measured, poses)
+                return next(self._relaxing)
             self._cursor += 1
         if self._cursor <= cap:
             if self._left_branch(measured, poses) and self._replan_from(measured, poses):
@@ -144,6 +155,10 @@ class Execution(Planner):
         target_profile = self._internal[closing].profile
         if self._replanned or closing == last:
             target_profile = self._desired
+        if closing in self._relaxed:
+            # Relaxed at this planned pose: a closed loop would drag the cable over the
+            # table again. Hold: the runner's stall rule ends the stage.
+            return poses.copy()
         if self._closed_stage != closing:
             self.inner.reset(measured, poses)
             self._closed_stage = closing
@@ -187,6 +202,42 @@ class Execution(Planner):
         """The measured shape's mean point distance to the desired shape, m."""
         return float(point_errors(measured, self._desired).mean())
 
+    def _lags(self, measured: np.ndarray, poses: np.ndarray) -> bool:
+        """At planned pose `_cursor` (reached, not the last, not yet relaxed at): the
+        measured cable is farther (mean, less its scatter) than `relax_mm` from the model's
+        equilibrium there, on the branch being followed."""
+        k = self._cursor
+        if self.relax_above <= 0 or k >= len(self._internal) - 1 or self._relaxed_at == k:
+            return False
+        if self._track is None:
+            return False
+        try:
+            here = self.model.solve(self._to_model(poses), self._track.theta, self._track.mu)
+        except EquilibriumNotFound:
+            return False
+        lag = float(np.linalg.norm(measured - here.points, axis=1).mean())
+        self._relaxed_at = k  # once per planned pose, whatever the answer
+        if lag - self._scatter_floor(self._recent) <= self.relax_above:
+            return False
+        self._diag.setdefault("route_relaxed_lags_mm", []).append(round(lag * 1e3, 3))
+        self._relaxed.add(k)
+        return True
+
+    def _relaxation(self, measured: np.ndarray, poses: np.ndarray):
+        """Dither about `poses` and hold (the refinement's relaxation), then forget the
+        tracked branch: the branch test starts again from the relaxed cable."""
+        relaxer = RelaxedNewton(
+            self.context,
+            self.inner.model,
+            self.refine,
+            self.search.scale,
+            self._to_model,
+            np.random.default_rng(self._refine_seed + self._cursor),
+            self._move_allowed,
+        )
+        yield from relaxer.relax(np.array(poses, float), measured)
+        self._track = None
+
     def _refine_pending(self) -> bool:
         return self.refine.iterations > 0 and not self._refined
 
@@ -195,18 +246,19 @@ class Execution(Planner):
         shapes are steady enough to judge its steps by (:data:`STEADY_FRACTION`)."""
         if not (self._refine_pending() and error > self.refine_above):
             return False
-        floor = self._scatter_floor()
+        floor = self._scatter_floor(self._stall_window)
         if floor <= STEADY_FRACTION * self.refine_above:
             return True
         self._diag["route_refine_skipped"] = f"measured shapes scatter {floor * 1e3:.3f} mm"
         return False
 
-    def _scatter_floor(self) -> float:
+    @staticmethod
+    def _scatter_floor(window: deque[np.ndarray]) -> float:
         """The mean point distance (m) by which one measured shape scatters about the cable,
-        from the stall window's successive shapes: each point's step between two of them has
+        from successive measured shapes (`window`): each point's step between two of them has
         variance 4 sigma^2 (two coordinates, two draws) if the cable stands still, and the mean
         distance of one draw is sigma sqrt(pi / 2). The cable's own motion adds to it."""
-        shapes = np.asarray(self._stall_window)
+        shapes = np.asarray(window)
         if len(shapes) < 2:
             return 0.0
         steps = np.diff(shapes, axis=0)
@@ -427,6 +479,7 @@ class Execution(Planner):
         self._diag["route_replan_methods"].append(method)
         self._internal = self._stages_from(plan, self._desired, self._lam)
         self._cursor = 0
+        self._relaxed_at, self._relaxed = -1, set()
         self._closed_stage = None
         self._replanned = True
         return True

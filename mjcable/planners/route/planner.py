@@ -108,6 +108,13 @@ class RoutePlanner(Execution):
       shapes measured at rest (:mod:`~mjcable.planners.route.identify`), one at each stall of
       the last stage's closed loop while its error is above
       :data:`~mjcable.planners.route.execution.IDENTIFY_ABOVE_MM`; before any refinement.
+    - `relax_mm` (1.0; 0: off): on the way, at each planned pose before the last, where the
+      measured cable lags the model's equilibrium there by more than this (mean, less the
+      measurement's own scatter), relax it first: dither about the pose as the refinement does,
+      then hold. On a table friction holds the cable behind the equilibrium the grippers
+      move it along, and the lag grows leg by leg until the cable is dragged across a fold
+      (the two inversions of README, "The default cable": 120 and 108 mm off with `route`'s
+      own path driven straight on `mujoco`, 0.25 and 0.31 mm with a relaxation at each pose).
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
       0.3 with six 5 mm cycles) is as large as what it could gain.
@@ -149,6 +156,7 @@ class RoutePlanner(Execution):
         handover_mm: float = 1.0,
         final_options: Mapping[str, Any] | None = None,
         refine_mm: float = 0.5,
+        relax_mm: float = 1.0,
         refine_iterations: int = 8,
         dither_mm: float = 5.0,
         dither_rad: float = 0.01,
@@ -178,6 +186,7 @@ class RoutePlanner(Execution):
             handover_mm=handover_mm,
             final_options=final_options,
             refine_mm=refine_mm,
+            relax_mm=relax_mm,
             refine_iterations=refine_iterations,
             dither_mm=dither_mm,
             dither_rad=dither_rad,
@@ -244,6 +253,7 @@ class RoutePlanner(Execution):
             leave_m=replan_mm * 1e-3,
         )
         self.refine_above = refine_mm * 1e-3
+        self.relax_above = relax_mm * 1e-3
         self.identify_rounds = int(identify_rounds)
         self._refine_seed = int(seed)
         self._reset_state()
@@ -275,6 +285,10 @@ class RoutePlanner(Execution):
         self._error_before_refining = math.inf
         self._best_closed, self._closed_steps = math.inf, 0  # the last stage's closed loop
         self._stall_window: deque[np.ndarray] = deque(maxlen=REFINE_STEPS + 1)  # its shapes
+        self._recent: deque[np.ndarray] = deque(maxlen=REFINE_STEPS + 1)  # the last measured
+        self._relaxing = None  # a relaxation at a planned pose on the way, while it runs
+        self._relaxed_at = -1  # the planned pose (index into `_internal`) last tested for a lag
+        self._relaxed: set[int] = set()  # the planned poses relaxed at
         self._final_steps = 0  # control steps so far in the runner's last stage
         # Shapes measured at rest and their commanded poses: the identification's data.
         self._rest_shapes: list[np.ndarray] = []
@@ -510,6 +524,7 @@ def _check_options(
     handover_mm: Any,
     final_options: Any,
     refine_mm: Any,
+    relax_mm: Any,
     refine_iterations: Any,
     dither_mm: Any,
     dither_rad: Any,
@@ -538,6 +553,7 @@ def _check_options(
         check_number(name, value, lower=0.0)
     # At most a day of simulated time: the budget is a count of control steps.
     check_number("refine_s", refine_s, lower=0.0, upper=86400.0)
+    check_number("relax_mm", relax_mm, lower=0.0, strict=False)
     for name, value in (
         ("max_iterations", max_iterations),
         ("shortcuts", shortcuts),

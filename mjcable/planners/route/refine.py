@@ -122,7 +122,7 @@ class RelaxedNewton:
                 self.started_at = "goal"
         self.started_at = self.started_at or "stall"
         before = measured
-        measured = yield from self._relax(g, measured)
+        measured = yield from self.relax(g, measured)
         error = self._error(measured, desired)
         self.errors_mm.append(error * 1e3)
         if self._left(before, measured):
@@ -153,7 +153,7 @@ class RelaxedNewton:
                 break
             dx = (target - g).ravel()[self.free]
             moved = yield from self._move(g, target, measured)
-            trial = yield from self._relax(target, moved)
+            trial = yield from self.relax(target, moved)
             trial_error = self._error(trial, desired)
             self.errors_mm.append(trial_error * 1e3)
             if self._left(moved, trial):
@@ -171,7 +171,7 @@ class RelaxedNewton:
             else:  # refused: back to the best poses, relaxed again, in a smaller region
                 radius *= 0.5
                 back = yield from self._move(target, g, trial)
-                measured = yield from self._relax(g, back)
+                measured = yield from self.relax(g, back)
                 error = self._error(measured, desired)
                 self.errors_mm.append(error * 1e3)
         return g, error
@@ -226,7 +226,7 @@ class RelaxedNewton:
             measured = yield start + change * (k / steps)
         return measured
 
-    def _relax(self, base: Poses, measured: np.ndarray):
+    def relax(self, base: Poses, measured: np.ndarray):
         """Dither about `base`, one random direction per cycle, the amplitude (and the period)
         falling linearly to 1/12; hold; the measured shape. An amplitude that `check` refuses (the
         model's cable would snap, fold or go taut) is halved, up to four times, else that cycle
