@@ -174,7 +174,13 @@ def test_route_refines_where_its_closed_loop_stalls_on_a_mismatched_cable(name, 
     from mjcable.runner import RunConfig, run_task
 
     task = load_task(TASKS / f"{name}.toml").with_mismatch(mismatch_with_seed(0))
-    options = {"refine_iterations": 3, "refine_mm": 1e-3, "refine_from": refine_from}
+    # no identification: a kept fit turns the refinement off (the next test)
+    options = {
+        "refine_iterations": 3,
+        "refine_mm": 1e-3,
+        "refine_from": refine_from,
+        "identify_rounds": 0,
+    }
     config = RunConfig(model=QUASI_STATIC, planner="route", planner_options=options)
     summary = run_task(task, config).summary
     errors = summary["route_refined_mm"]
@@ -207,7 +213,12 @@ def test_the_refinement_ends_before_the_runners_stage_timeout(timeout_s, monkeyp
     from mjcable.runner import RunConfig, run_task
 
     task = load_task(TASKS / "bmdeform-tc2.toml").with_mismatch(mismatch_with_seed(0))
-    options = {"refine_iterations": 8, "refine_mm": 1e-3, "refine_s": 600.0}
+    options = {
+        "refine_iterations": 8,
+        "refine_mm": 1e-3,
+        "refine_s": 600.0,
+        "identify_rounds": 0,  # a kept fit turns the refinement off
+    }
     config = RunConfig(
         model=QUASI_STATIC, planner="route", planner_options=options, stage_timeout_s=timeout_s
     )
@@ -230,7 +241,7 @@ def test_a_refinement_with_no_time_left_lets_the_closed_loop_go_on():
     from mjcable.runner import RunConfig, run_task
 
     task = load_task(TASKS / "bmdeform-tc2.toml").with_mismatch(mismatch_with_seed(0))
-    options = {"refine_iterations": 8, "refine_mm": 1e-3}
+    options = {"refine_iterations": 8, "refine_mm": 1e-3, "identify_rounds": 0}
     config = RunConfig(
         model=QUASI_STATIC, planner="route", planner_options=options, stage_timeout_s=10.0
     )
@@ -317,3 +328,40 @@ def test_a_cable_lagging_on_the_way_is_relaxed_at_the_planned_poses():
     # freed at the planned poses, the cable ends each stage near its profile; held, far off
     assert worst_stage_end(sticky) < 0.25 * worst_stage_end(unrelaxed)
     assert "route_relaxed_lags_mm" not in run("QuasiStaticPlant")
+
+
+def test_no_refinement_where_a_fitted_model_steers():
+    """The same mismatched cable with the identification on: a fit is kept, its loop ends at
+    the cable's optimum, and the refinement does not start (the diagnostics say why)."""
+    from conftest import QUASI_STATIC, TASKS
+
+    from mjcable.core.task import load_task
+    from mjcable.experiments.batch import mismatch_with_seed
+    from mjcable.runner import RunConfig, run_task
+
+    task = load_task(TASKS / "bmdeform-tc4.toml").with_mismatch(mismatch_with_seed(0))
+    options = {"refine_iterations": 3, "refine_mm": 1e-3}
+    summary = run_task(
+        task, RunConfig(model=QUASI_STATIC, planner="route", planner_options=options)
+    ).summary
+    assert any(round_["kept"] for round_ in summary["route_identified"])
+    assert summary["route_refined_mm"] == []
+    assert summary["route_refine_skipped"] == "a fitted model steers"
+
+
+def test_a_lag_that_a_relaxation_does_not_move_turns_the_relaxations_off():
+    """A mismatched cable without friction lags the model by more than `relax_mm` at a
+    planned pose, but the relaxation moves it not at all: one relaxation, then they are off
+    (the diagnostics say so), and the stages close their loops as without them."""
+    from conftest import QUASI_STATIC, TASKS
+
+    from mjcable.core.task import load_task
+    from mjcable.experiments.batch import mismatch_with_seed
+    from mjcable.runner import RunConfig, run_task
+
+    task = load_task(TASKS / "bmdeform-tc4.toml").with_mismatch(mismatch_with_seed(0))
+    summary = run_task(task, RunConfig(model=QUASI_STATIC, planner="route")).summary
+    lags = summary["route_relaxed_lags_mm"]
+    assert len(lags) == 1 and lags[0] > 1.0, lags
+    assert summary["route_relax_off"].startswith("a relaxation moved the cable 0.000 mm")
+    assert summary["route_stages"] > 2  # there were planned poses left to relax at

@@ -32,12 +32,17 @@ REFINE_STEPS = 20
 #: `stage_timeout_s`): after it the grippers hold still, and the runner's stall rule needs its
 #: window (1 s by default) to end the stage, which a timeout would fail whatever its error.
 STAGE_END_MARGIN_S = 2.0
-#: The refinement judges its steps by single measured shapes; it starts only where the
-#: measurement's own scatter, as a mean point distance (:meth:`Execution._scatter_floor`), is
-#: below this fraction of `refine_mm`. With perception noise of sigma 0.5 mm a shape exactly at
-#: the goal measures 0.63 mm off (sigma sqrt(pi / 2)), above the 0.5 mm `refine_mm`: the
-#: refinement would chase the noise (seen: 0.02 -> 1.2 mm on the mass-spring cable).
+#: The refinement judges its steps by single measured shapes; it starts only where the stalled
+#: error is more than 1 / this times the measurement's own scatter, as a mean point distance
+#: (:meth:`Execution._scatter_floor`). With perception noise of sigma 0.5 mm a shape exactly at
+#: the goal measures 0.63 mm off (sigma sqrt(pi / 2)), its scatter as much, above the 0.5 mm
+#: `refine_mm`: the refinement would chase the noise (seen: 0.02 -> 1.2 mm on the mass-spring
+#: cable).
 STEADY_FRACTION = 0.5
+#: A relaxation on the way that moves the cable (mean) less than this fraction of the lag it
+#: was started for shows a lag that friction does not hold (the model differs from the
+#: cable): relaxations are off from then on. A frictionless cable does not move at all.
+SLIP_FRACTION = 0.25
 #: Identify the model only at a stall farther than this (mean, mm) from the desired shape: a
 #: loop on a plant like its model ends at 0.01-0.03 mm.
 IDENTIFY_ABOVE_MM = 0.05
@@ -139,8 +144,9 @@ class Execution(Planner):
         last = len(self._internal) - 1
         cap = last if (self._replanned or stage == len(self._stages) - 1) else stage
         while self._cursor <= cap and np.array_equal(poses, self._internal[self._cursor].poses):
-            if self._lags(measured, poses):
-                self._relaxing = self._relaxation(measured, poses)
+            lag = self._lag(measured, poses)
+            if lag is not None:
+                self._relaxing = self._relaxation(measured, poses, lag)
                 return next(self._relaxing)
             self._cursor += 1
         if self._cursor <= cap:
@@ -202,30 +208,32 @@ class Execution(Planner):
         """The measured shape's mean point distance to the desired shape, m."""
         return float(point_errors(measured, self._desired).mean())
 
-    def _lags(self, measured: np.ndarray, poses: np.ndarray) -> bool:
-        """At planned pose `_cursor` (reached, not the last, not yet relaxed at): the
-        measured cable is farther (mean, less its scatter) than `relax_mm` from the model's
-        equilibrium there, on the branch being followed."""
+    def _lag(self, measured: np.ndarray, poses: np.ndarray) -> float | None:
+        """At planned pose `_cursor` (reached, not the last, not yet tested): the measured
+        cable's mean distance (m) from the model's equilibrium there, on the branch being
+        followed, where that less its scatter is above `relax_mm`; else None."""
         k = self._cursor
         if self.relax_above <= 0 or k >= len(self._internal) - 1 or self._relaxed_at == k:
-            return False
+            return None
         if self._track is None:
-            return False
+            return None
         try:
             here = self.model.solve(self._to_model(poses), self._track.theta, self._track.mu)
         except EquilibriumNotFound:
-            return False
+            return None
         lag = float(np.linalg.norm(measured - here.points, axis=1).mean())
         self._relaxed_at = k  # once per planned pose, whatever the answer
         if lag - self._scatter_floor(self._recent) <= self.relax_above:
-            return False
+            return None
         self._diag.setdefault("route_relaxed_lags_mm", []).append(round(lag * 1e3, 3))
         self._relaxed.add(k)
-        return True
+        return lag
 
-    def _relaxation(self, measured: np.ndarray, poses: np.ndarray):
+    def _relaxation(self, measured: np.ndarray, poses: np.ndarray, lag: float):
         """Dither about `poses` and hold (the refinement's relaxation), then forget the
-        tracked branch: the branch test starts again from the relaxed cable."""
+        tracked branch: the branch test starts again from the relaxed cable. Where the cable
+        slipped less than :data:`SLIP_FRACTION` of `lag`, friction was not what held it:
+        relaxations end, and this stage's closed loop runs."""
         relaxer = RelaxedNewton(
             self.context,
             self.inner.model,
@@ -235,19 +243,33 @@ class Execution(Planner):
             np.random.default_rng(self._refine_seed + self._cursor),
             self._move_allowed,
         )
-        yield from relaxer.relax(np.array(poses, float), measured)
+        relaxed = yield from relaxer.relax(np.array(poses, float), measured)
         self._track = None
+        slip = float(np.linalg.norm(relaxed - measured, axis=1).mean())
+        if slip < SLIP_FRACTION * lag:
+            self.relax_above = 0.0
+            self._relaxed.discard(self._cursor)
+            self._diag["route_relax_off"] = (
+                f"a relaxation moved the cable {slip * 1e3:.3f} mm for a lag of {lag * 1e3:.3f} mm"
+            )
 
     def _refine_pending(self) -> bool:
         return self.refine.iterations > 0 and not self._refined
 
     def _may_refine(self, error: float) -> bool:
-        """The refinement starts at a stall `error` (m) above `refine_mm` where the measured
-        shapes are steady enough to judge its steps by (:data:`STEADY_FRACTION`)."""
+        """The refinement starts at a stall `error` (m) above `refine_mm`, where no fitted
+        model steers and the measured shapes are steady enough to tell `error` from their
+        scatter (:data:`STEADY_FRACTION`)."""
         if not (self._refine_pending() and error > self.refine_above):
             return False
+        if self._fitted:
+            # The fitted model predicts where this cable rests: its loop ends at the cable's
+            # optimum, which the refinement's steps can only leave (seen: 1.4 -> 84 mm, a snap,
+            # on a mismatched cable).
+            self._diag["route_refine_skipped"] = "a fitted model steers"
+            return False
         floor = self._scatter_floor(self._stall_window)
-        if floor <= STEADY_FRACTION * self.refine_above:
+        if floor <= STEADY_FRACTION * error:
             return True
         self._diag["route_refine_skipped"] = f"measured shapes scatter {floor * 1e3:.3f} mm"
         return False
