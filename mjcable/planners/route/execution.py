@@ -33,7 +33,8 @@ REFINE_STEPS = 20
 #: window (1 s by default) to end the stage, which a timeout would fail whatever its error.
 STAGE_END_MARGIN_S = 2.0
 #: The refinement judges its steps by single measured shapes; it starts only where the stalled
-#: error is more than 1 / this times the measurement's own scatter, as a mean point distance
+#: error (of the stall window's mean shape) is more than 1 / this times the measurement's own
+#: scatter, as a mean point distance
 #: (:meth:`Execution._scatter_floor`). With perception noise of sigma 0.5 mm a shape exactly at
 #: the goal measures 0.63 mm off (sigma sqrt(pi / 2)), its scatter as much, above the 0.5 mm
 #: `refine_mm`: the refinement would chase the noise (seen: 0.02 -> 1.2 mm on the mass-spring
@@ -245,7 +246,9 @@ class Execution(Planner):
         )
         relaxed = yield from relaxer.relax(np.array(poses, float), measured)
         self._track = None
+        # between two noisy shapes, sqrt(2) times one's scatter is noise, not slip
         slip = float(np.linalg.norm(relaxed - measured, axis=1).mean())
+        slip -= math.sqrt(2.0) * self._scatter_floor(self._recent)
         if slip < SLIP_FRACTION * lag:
             self.relax_above = 0.0
             self._relaxed.discard(self._cursor)
@@ -269,7 +272,9 @@ class Execution(Planner):
             self._diag["route_refine_skipped"] = "a fitted model steers"
             return False
         floor = self._scatter_floor(self._stall_window)
-        if floor <= STEADY_FRACTION * error:
+        # the error of the window's mean shape: a single noisy shape can be far off the goal
+        mean_error = self._error(np.mean(np.asarray(self._stall_window), axis=0))
+        if floor <= STEADY_FRACTION * mean_error:
             return True
         self._diag["route_refine_skipped"] = f"measured shapes scatter {floor * 1e3:.3f} mm"
         return False
