@@ -295,7 +295,7 @@ def test_noisy_measurements_do_not_start_the_refinement():
     assert default["route_refine_skipped"].startswith("measured shapes scatter")
     assert default["final_shape"] == off["final_shape"]
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(execution, "STEADY_FRACTION", math.inf)
+        patch.setattr(execution, "STEADY_MM", math.inf)
         assert run()["route_refined_mm"] != []
 
 

@@ -32,17 +32,17 @@ REFINE_STEPS = 20
 #: `stage_timeout_s`): after it the grippers hold still, and the runner's stall rule needs its
 #: window (1 s by default) to end the stage, which a timeout would fail whatever its error.
 STAGE_END_MARGIN_S = 2.0
-#: The refinement judges its steps by single measured shapes; it starts only where the stalled
-#: error (of the stall window's mean shape) is more than 1 / this times the measurement's own
-#: scatter, as a mean point distance
-#: (:meth:`Execution._scatter_floor`). With perception noise of sigma 0.5 mm a shape exactly at
-#: the goal measures 0.63 mm off (sigma sqrt(pi / 2)), its scatter as much, above the 0.5 mm
-#: `refine_mm`: the refinement would chase the noise (seen: 0.02 -> 1.2 mm on the mass-spring
-#: cable).
-STEADY_FRACTION = 0.5
-#: A relaxation on the way that moves the cable (mean) less than this fraction of the lag it
-#: was started for shows a lag that friction does not hold (the model differs from the
-#: cable): relaxations are off from then on. A frictionless cable does not move at all.
+#: The refinement judges its steps by single measured shapes, whose gains are tenths of a
+#: millimetre: it starts only where one measured shape scatters about the cable by less than
+#: this (mm, as a mean point distance; :meth:`Execution._scatter_floor`). With perception noise
+#: of sigma 0.5 mm a shape exactly at the goal measures 0.63 mm off (sigma sqrt(pi / 2)), above
+#: the 0.5 mm `refine_mm`, and the refinement chased the noise (seen: 0.02 -> 1.2 mm on the
+#: mass-spring cable); a chain on a table stalls with a scatter of micrometres.
+STEADY_MM = 0.1
+#: A relaxation on the way that moves the cable (mean) less than this fraction of `relax_mm`
+#: shows a lag that friction does not hold (the model differs from the cable): relaxations are
+#: off from then on. A frictionless cable at rest does not move at all; on a table a cable
+#: dragged 36 mm off moved 3.9 mm and recovered at the next planned poses.
 SLIP_FRACTION = 0.25
 #: Identify the model only at a stall farther than this (mean, mm) from the desired shape: a
 #: loop on a plant like its model ends at 0.01-0.03 mm.
@@ -233,8 +233,8 @@ class Execution(Planner):
     def _relaxation(self, measured: np.ndarray, poses: np.ndarray, lag: float):
         """Dither about `poses` and hold (the refinement's relaxation), then forget the
         tracked branch: the branch test starts again from the relaxed cable. Where the cable
-        slipped less than :data:`SLIP_FRACTION` of `lag`, friction was not what held it:
-        relaxations end, and this stage's closed loop runs."""
+        slipped less than :data:`SLIP_FRACTION` of `relax_mm`, friction was not what held it
+        `lag` (m) off: relaxations end, and this stage's closed loop runs."""
         relaxer = RelaxedNewton(
             self.context,
             self.inner.model,
@@ -249,7 +249,7 @@ class Execution(Planner):
         # between two noisy shapes, sqrt(2) times one's scatter is noise, not slip
         slip = float(np.linalg.norm(relaxed - measured, axis=1).mean())
         slip -= math.sqrt(2.0) * self._scatter_floor(self._recent)
-        if slip < SLIP_FRACTION * lag:
+        if slip < SLIP_FRACTION * self.relax_above:
             self.relax_above = 0.0
             self._relaxed.discard(self._cursor)
             self._diag["route_relax_off"] = (
@@ -262,7 +262,7 @@ class Execution(Planner):
     def _may_refine(self, error: float) -> bool:
         """The refinement starts at a stall `error` (m) above `refine_mm`, where no fitted
         model steers and the measured shapes are steady enough to tell `error` from their
-        scatter (:data:`STEADY_FRACTION`)."""
+        scatter (:data:`STEADY_MM`)."""
         if not (self._refine_pending() and error > self.refine_above):
             return False
         if self._fitted:
@@ -272,9 +272,7 @@ class Execution(Planner):
             self._diag["route_refine_skipped"] = "a fitted model steers"
             return False
         floor = self._scatter_floor(self._stall_window)
-        # the error of the window's mean shape: a single noisy shape can be far off the goal
-        mean_error = self._error(np.mean(np.asarray(self._stall_window), axis=0))
-        if floor <= STEADY_FRACTION * mean_error:
+        if floor <= STEADY_MM * 1e-3:
             return True
         self._diag["route_refine_skipped"] = f"measured shapes scatter {floor * 1e3:.3f} mm"
         return False

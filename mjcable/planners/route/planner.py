@@ -84,7 +84,7 @@ class RoutePlanner(Execution):
       table with friction it is what reaches the last millimetres (README, "The planners'
       shape model"); on a plant like the model the loop converges below `refine_mm` and it
       never starts, nor where a fitted model steers or the measured shapes scatter
-      (:data:`~mjcable.planners.route.execution.STEADY_FRACTION`).
+      (:data:`~mjcable.planners.route.execution.STEADY_MM`).
     - `model_ends` ("auto"): the shape model's clamp (:data:`~mjcable.cables.shape_model.ENDS`):
       "paper" (the end segments along phi, eqs. 6-7: the mass-spring cable's statics, one model
       segment per measured one), "rod" (the end tangents along phi, a continuous rod's clamp,
@@ -117,7 +117,8 @@ class RoutePlanner(Execution):
       (the two inversions of README, "The default cable": 120 and 108 mm off with `route`'s
       own path driven straight on `mujoco`, 0.25 and 0.31 mm with a relaxation at each pose).
       Relaxations end once one moves the cable less than
-      :data:`~mjcable.planners.route.execution.SLIP_FRACTION` of its lag (no friction held it).
+      :data:`~mjcable.planners.route.execution.SLIP_FRACTION` of `relax_mm` (no friction held
+      it).
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
       0.3 with six 5 mm cycles) is as large as what it could gain.
