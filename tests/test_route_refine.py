@@ -248,7 +248,7 @@ def test_a_refinement_with_no_time_left_lets_the_closed_loop_go_on():
     summary = run_task(task, config).summary
     assert summary["route_refine_start_mm"] is not None  # the loop stalled: it was due
     assert summary["route_refined_mm"] == []  # but had no time
-    assert summary["reason"] is None or "Traceback" not in summary["reason"]
+    assert summary["stage_ends"][-1]["end"] in ("stalled", "tolerance"), summary["stage_ends"]
 
 
 def test_the_scatter_floor_of_noisy_shapes_is_their_mean_noise_distance():
@@ -365,3 +365,14 @@ def test_a_lag_that_a_relaxation_does_not_move_turns_the_relaxations_off():
     assert len(lags) == 1 and lags[0] > 1.0, lags
     assert summary["route_relax_off"].startswith("a relaxation moved the cable 0.000 mm")
     assert summary["route_stages"] > 2  # there were planned poses left to relax at
+
+
+def test_a_new_run_turns_the_relaxations_on_again():
+    """A relaxation that found no friction turns them off for its run only: reset() (the
+    start of the next run) restores `relax_mm`."""
+    planner = make_planner("route", PlannerContext(N, L, "BIDeform"), relax_mm=2.0)
+    planner.relax_above = 0.0  # as a relaxation that moved nothing leaves it
+    cable = np.column_stack([np.linspace(0, L * 0.9, N), np.zeros(N)])
+    poses = np.array([[0.0, 0.0, 0.0], [L * 0.9, 0.0, 0.0]])
+    planner.reset(cable, poses)
+    assert planner.relax_above == pytest.approx(2.0e-3)

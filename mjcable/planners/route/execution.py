@@ -98,9 +98,9 @@ class Execution(Planner):
         return filled
 
     def busy(self) -> bool:
-        """True while a refinement dithers or steps (its error does not fall within a window),
-        and while the closed loop moves toward a fitted model's fixed point (it may first pass
-        shapes no better than the stall it left)."""
+        """True while a refinement or a relaxation on the way dithers or steps (its error does
+        not fall within a window), and while the closed loop moves toward a fitted model's fixed
+        point (it may first pass shapes no better than the stall it left)."""
         busy = self._refining is not None or self._resting is not None or self._identifying
         return busy or self._relaxing is not None
 

@@ -257,7 +257,7 @@ class RoutePlanner(Execution):
             leave_m=replan_mm * 1e-3,
         )
         self.refine_above = refine_mm * 1e-3
-        self.relax_above = relax_mm * 1e-3
+        self.relax_mm = float(relax_mm)
         self.identify_rounds = int(identify_rounds)
         self._refine_seed = int(seed)
         self._reset_state()
@@ -265,6 +265,7 @@ class RoutePlanner(Execution):
     # ------------------------------------------------------------------------------------------
     # Run state
     def _reset_state(self) -> None:
+        self.relax_above = self.relax_mm * 1e-3  # 0 once a relaxation showed no friction
         self._measured: np.ndarray | None = None
         self._poses: np.ndarray | None = None
         self._offset = np.zeros(2)  # commanded phi - model phi, per end (multiples of 2 pi)
