@@ -235,15 +235,7 @@ class Execution(Planner):
         tracked branch: the branch test starts again from the relaxed cable. Where the cable
         slipped less than :data:`SLIP_FRACTION` of `relax_mm`, friction was not what held it
         `lag` (m) off: relaxations end, and this stage's closed loop runs."""
-        relaxer = RelaxedNewton(
-            self.context,
-            self.inner.model,
-            self.refine,
-            self.search.scale,
-            self._to_model,
-            np.random.default_rng(self._refine_seed + self._cursor),
-            self._move_allowed,
-        )
+        relaxer = self._relaxed_newton(self.refine, self._refine_seed + self._cursor)
         relaxed = yield from relaxer.relax(np.array(poses, float), measured)
         self._track = None
         # between two noisy shapes, sqrt(2) times one's scatter is noise, not slip
@@ -255,6 +247,19 @@ class Execution(Planner):
             self._diag["route_relax_off"] = (
                 f"a relaxation moved the cable {slip * 1e3:.3f} mm for a lag of {lag * 1e3:.3f} mm"
             )
+
+    def _relaxed_newton(self, settings: RefineSettings, seed: int) -> RelaxedNewton:
+        """The refinement's machinery on the closed loop's model, with `settings` and its
+        dither directions drawn from `seed`."""
+        return RelaxedNewton(
+            self.context,
+            self.inner.model,
+            settings,
+            self.search.scale,
+            self._to_model,
+            np.random.default_rng(seed),
+            self._move_allowed,
+        )
 
     def _refine_pending(self) -> bool:
         return self.refine.iterations > 0 and not self._refined
@@ -377,15 +382,7 @@ class Execution(Planner):
     def _start_refinement(self, measured: np.ndarray, poses: np.ndarray) -> np.ndarray:
         self._refined = True
         self._error_before_refining = self._error(measured)
-        refiner = RelaxedNewton(
-            self.context,
-            self.inner.model,
-            self._refine_settings(),
-            self.search.scale,
-            self._to_model,
-            np.random.default_rng(self._refine_seed),
-            self._move_allowed,
-        )
+        refiner = self._relaxed_newton(self._refine_settings(), self._refine_seed)
         self._refiner = refiner
         goal = self._internal[-1].poses if self._refine_from_goal and self._internal else None
         self._refining = refiner.run(measured, poses, self._desired, start_at=goal)
