@@ -89,13 +89,16 @@ class RunLog:
 
 class Stall:
     """True once, over the last `window` seconds, the tracked error has improved by less than
-    `fraction` *and* the poses have made little net progress (no coordinate moved by more than a
-    quarter of what its velocity bound allows): the planner has done what it can. A planner
-    still turning a gripper at full speed toward the goal is not stalled, even while the error
-    wobbles."""
+    `fraction` of itself or by less than `floor` (m/s) times the window, *and* the poses have
+    made little net progress (no coordinate moved by more than a quarter of what its velocity
+    bound allows): the planner has done what it can. A planner still turning a gripper at full
+    speed toward the goal is not stalled, even while the error wobbles. The absolute floor ends
+    a stage whose error is already tiny but still shrinks by a few per cent a second (a cable
+    on a table creeping toward the goal by micrometres a second, the grippers held still)."""
 
-    def __init__(self, window: float, fraction: float, eta: np.ndarray):
+    def __init__(self, window: float, fraction: float, eta: np.ndarray, floor: float = 0.0):
         self.window, self.fraction = window, fraction
+        self.floor = floor * window  # m, over one window
         self.reach = np.maximum(np.asarray(eta, float).reshape(2, 3) * window, 1e-12)
         self._reach = self.reach.ravel().tolist()
         self.history: deque[tuple[float, float, np.ndarray]] = deque()
@@ -115,7 +118,9 @@ class Stall:
         progress = max(
             abs(a - b) / r for a, b, r in zip(poses, old_poses, self._reach, strict=True)
         )
-        return error > (1.0 - self.fraction) * old - 1e-7 and progress < 0.25
+        # 1e-7 m: an improvement that small beyond the fraction is rounding, not progress.
+        threshold = min((1.0 - self.fraction) * old - 1e-7, old - self.floor)
+        return error > threshold and progress < 0.25
 
 
 def check_step(target: np.ndarray, commanded: np.ndarray, bound: np.ndarray) -> None:
@@ -169,7 +174,12 @@ class Episode:
         self.stage = 0  # index of the current profile
         self.completed = 0
         self.stage_ends: list[dict[str, Any]] = []
-        self.stall = Stall(config.stall_window_s, config.stall_fraction, np.asarray(config.eta))
+        self.stall = Stall(
+            config.stall_window_s,
+            config.stall_fraction,
+            np.asarray(config.eta),
+            floor=config.stall_floor_mm_s * 1e-3,
+        )
         self.t_start = 0.0
         self.done = False
         self.reason: str | None = None

@@ -10,8 +10,9 @@ One run:
    setup's fixed coordinates and |dg| <= eta dt, and move the plant there over dt.
 4. A stage ends when the mean point error to its profile is below `stage_tol_mm` (the last
    stage: `final_tol_mm`), or when in the last `stall_window_s` the error has improved by less
-   than `stall_fraction` while no pose coordinate made real net progress (the planner has done
-   what it can; not while the planner says it is busy), or after `stage_timeout_s`.
+   than `stall_fraction` of itself or by less than `stall_floor_mm_s` a second, while no pose
+   coordinate made real net progress (the planner has done what it can; not while the planner
+   says it is busy), or after `stage_timeout_s`.
 5. Settle: hold the last poses for `settle_s`, then measure the final shape and the metrics.
 
 Every failure (a plant that diverges: non-finite points, or a point moving faster than
@@ -55,6 +56,9 @@ class RunConfig:
     final_tol_mm: float = 0.01
     stall_window_s: float = 1.0
     stall_fraction: float = 0.01
+    #: An improvement slower than this (mm/s) is a stall however small the error (one tenth of
+    #: `final_tol_mm` per second: at that pace the last 0.01 mm would take 10 s).
+    stall_floor_mm_s: float = 0.001
     stage_timeout_s: float = 60.0
     initial_settle_s: float = 0.5
     settle_s: float = 1.0
@@ -87,7 +91,7 @@ class RunConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"--{name.replace('_', '-')}: expected a number > 0, got {value}")
-        for name in ("initial_settle_s", "settle_s", "stall_fraction"):
+        for name in ("initial_settle_s", "settle_s", "stall_fraction", "stall_floor_mm_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigError(
