@@ -71,7 +71,12 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
   the last, where the measured shape is farther than `relax_mm` (mean, less the measurement's
   own scatter) from the model's equilibrium there, the grippers first dither about the pose
   and hold (the refinement's relaxation, below), and that stage's closed loop is left out:
-  it would drag the cable again; the runner's stall rule ends the stage.
+  it would drag the cable again; the runner's stall rule ends the stage. One that frees the
+  cable only in part (still more than `relax_mm` off, but by at most 3/4 of the lag before)
+  is repeated, up to three at a pose; in the runner's last stage (after a replan) a
+  relaxation starts only where it ends 2 s before the stage's timeout. The branch followed
+  stays the model's equilibrium at the pose, so a relaxation that snapped the cable leads to
+  a replan like any other snap.
 
 Refinement (`refine_iterations`, 8 by default; 0 turns it off): where the last stage's closed
 loop has not bettered the measured error by 1 % for 20 control steps and it is above

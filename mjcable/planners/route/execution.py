@@ -44,6 +44,12 @@ STEADY_MM = 0.1
 #: off from then on. A frictionless cable at rest does not move at all; on a table a cable
 #: dragged 36 mm off moved 3.9 mm and recovered at the next planned poses.
 SLIP_FRACTION = 0.25
+#: A relaxation on the way that left the cable more than `relax_mm` from the model's
+#: equilibrium but at most this fraction of its lag before is repeated, up to `RELAX_REPEATS`
+#: relaxations at a planned pose: one dither frees a large lag only in part (seen on the chain
+#: at friction 0.3: 13.9 -> 6.7 mm, and the next legs dragged it on to 69 mm and across a fold).
+RELAX_GAIN = 0.75
+RELAX_REPEATS = 3
 #: Identify the model only at a stall farther than this (mean, mm) from the desired shape: a
 #: loop on a plant like its model ends at 0.01-0.03 mm.
 IDENTIFY_ABOVE_MM = 0.05
@@ -109,6 +115,12 @@ class Execution(Planner):
         if self._is_final(profile):
             self._final_steps += 1
         self._recent.append(np.array(measured, float))
+        return self._next_poses(measured, poses, profile)
+
+    def _next_poses(
+        self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`plan` for one control step, counted there (called again after a replan)."""
         if self._relaxing is not None:
             try:
                 return self._relaxing.send(measured)
@@ -145,14 +157,14 @@ class Execution(Planner):
         last = len(self._internal) - 1
         cap = last if (self._replanned or stage == len(self._stages) - 1) else stage
         while self._cursor <= cap and np.array_equal(poses, self._internal[self._cursor].poses):
-            lag = self._lag(measured, poses)
+            lag = self._lag(measured, poses, self._is_final(profile))
             if lag is not None:
-                self._relaxing = self._relaxation(measured, poses, lag)
+                self._relaxing = self._relaxation(measured, poses, lag, self._is_final(profile))
                 return next(self._relaxing)
             self._cursor += 1
         if self._cursor <= cap:
             if self._left_branch(measured, poses) and self._replan_from(measured, poses):
-                return self.plan(measured, poses, profile)
+                return self._next_poses(measured, poses, profile)
             final_leg = self._cursor == cap == last
             if not (final_leg and self._hand_over(measured)):
                 return self._toward(poses, self._internal[self._cursor].poses, final_leg)
@@ -199,20 +211,29 @@ class Execution(Planner):
     def _refine_settings(self) -> RefineSettings:
         """The refinement's settings, its budget cut to end `STAGE_END_MARGIN_S` before the
         runner's stage timeout (counted from the last stage's start) where the context has one."""
+        left = self._final_steps_left()
+        if left is None:
+            return self.refine
+        return replace(self.refine, budget_steps=max(0, min(self.refine.budget_steps, left)))
+
+    def _final_steps_left(self) -> int | None:
+        """Control steps left in the runner's last stage before `STAGE_END_MARGIN_S` ahead of
+        its timeout; None where the context has no timeout."""
         limit = self.context.stage_timeout_s
         if limit is None:
-            return self.refine
-        left = int((limit - STAGE_END_MARGIN_S) / self.context.dt) - self._final_steps
-        return replace(self.refine, budget_steps=max(0, min(self.refine.budget_steps, left)))
+            return None
+        return int((limit - STAGE_END_MARGIN_S) / self.context.dt) - self._final_steps
 
     def _error(self, measured: np.ndarray) -> float:
         """The measured shape's mean point distance to the desired shape, m."""
         return float(point_errors(measured, self._desired).mean())
 
-    def _lag(self, measured: np.ndarray, poses: np.ndarray) -> float | None:
+    def _lag(self, measured: np.ndarray, poses: np.ndarray, final: bool) -> float | None:
         """At planned pose `_cursor` (reached, not the last, not yet tested): the measured
         cable's mean distance (m) from the model's equilibrium there, on the branch being
-        followed, where that less its scatter is above `relax_mm`; else None."""
+        followed, where that less its scatter is above `relax_mm` and (in the runner's last
+        stage, `final`) a relaxation ends before the margin ahead of its timeout; else None.
+        The equilibrium becomes the tracked branch."""
         k = self._cursor
         if self.relax_above <= 0 or k >= len(self._internal) - 1 or self._relaxed_at == k:
             return None
@@ -226,27 +247,56 @@ class Execution(Planner):
         self._relaxed_at = k  # once per planned pose, whatever the answer
         if lag - self._scatter_floor(self._recent) <= self.relax_above:
             return None
+        left = self._final_steps_left() if final else None
+        if left is not None and self._relaxed_newton(self.refine, 0).relax_steps() > left:
+            self._diag["route_relax_skipped"] = "no time left in the last stage"
+            return None
+        self._track = here
         self._diag.setdefault("route_relaxed_lags_mm", []).append(round(lag * 1e3, 3))
         self._relaxed.add(k)
         return lag
 
-    def _relaxation(self, measured: np.ndarray, poses: np.ndarray, lag: float):
-        """Dither about `poses` and hold (the refinement's relaxation), then forget the
-        tracked branch: the branch test starts again from the relaxed cable. Where the cable
+    def _relaxation(self, measured: np.ndarray, poses: np.ndarray, lag: float, final: bool):
+        """Dither about `poses` and hold (the refinement's relaxation). The tracked branch
+        stays the model's equilibrium at `poses` (set by :meth:`_lag`): a relaxation that
+        snapped the cable shows to the branch test as one that left it. Where the cable
         slipped less than :data:`SLIP_FRACTION` of `relax_mm`, friction was not what held it
-        `lag` (m) off: relaxations end, and this stage's closed loop runs."""
+        `lag` (m) off: relaxations end, and this stage's closed loop runs. Where it is still
+        more than `relax_mm` off but at most :data:`RELAX_GAIN` of the lag before, it is
+        relaxed again, up to :data:`RELAX_REPEATS` times (in the last stage, while that ends
+        before the margin ahead of its timeout)."""
         relaxer = self._relaxed_newton(self.refine, self._refine_seed + self._cursor)
         relaxed = yield from relaxer.relax(np.array(poses, float), measured)
-        self._track = None
+        if relaxer.cycles_run == 0:
+            # No dither the model allowed (a taut cable): nothing learnt of friction, nothing
+            # relaxed; this stage's closed loop runs.
+            self._diag["route_relax_undithered"] = self._diag.get("route_relax_undithered", 0) + 1
+            self._relaxed.discard(self._cursor)
+            return
         # between two noisy shapes, sqrt(2) times one's scatter is noise, not slip
+        scatter = self._scatter_floor(self._recent)
         slip = float(np.linalg.norm(relaxed - measured, axis=1).mean())
-        slip -= math.sqrt(2.0) * self._scatter_floor(self._recent)
+        slip -= math.sqrt(2.0) * scatter
         if slip < SLIP_FRACTION * self.relax_above:
             self.relax_above = 0.0
             self._relaxed.discard(self._cursor)
             self._diag["route_relax_off"] = (
                 f"a relaxation moved the cable {slip * 1e3:.3f} mm for a lag of {lag * 1e3:.3f} mm"
             )
+            return
+        here = self._track.points
+        for _ in range(RELAX_REPEATS - 1):
+            left = float(np.linalg.norm(relaxed - here, axis=1).mean()) - scatter
+            if left <= self.relax_above or left > RELAX_GAIN * lag:
+                return
+            steps_left = self._final_steps_left() if final else None
+            if steps_left is not None and relaxer.relax_steps() > steps_left:
+                return
+            lag = left
+            self._diag["route_relaxed_lags_mm"].append(round(lag * 1e3, 3))
+            relaxed = yield from relaxer.relax(np.array(poses, float), relaxed)
+            if relaxer.cycles_run == 0:
+                return
 
     def _relaxed_newton(self, settings: RefineSettings, seed: int) -> RelaxedNewton:
         """The refinement's machinery on the closed loop's model, with `settings` and its

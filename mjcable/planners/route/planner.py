@@ -384,9 +384,10 @@ class RoutePlanner(Execution):
         self.inner.reset(measured, poses)
         self._rounds_left = 0
         self._track = None
-        if self._internal:
-            last = self._internal[-1]
-            self._internal[-1] = Stage(last.profile, self._to_command(goal.poses))
+        goal_poses = self._to_command(goal.poses)
+        for plan in (self._internal, self._stages):  # followed, and reported by planned()
+            if plan:
+                plan[-1] = Stage(plan[-1].profile, goal_poses.copy())
         self._diag["route_identified"][-1]["switched_to"] = "rod"
         self._diag["route_model_ends"] = "rod"  # the clamp that steers from here
         return True

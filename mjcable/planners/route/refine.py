@@ -89,6 +89,7 @@ class RelaxedNewton:
         self.started_at: str | None = None
         #: The model's equilibrium at the last relaxed shape (fills occluded points meanwhile).
         self.eq: Equilibrium | None = None
+        self.cycles_run = 0  # dither cycles of the last relaxation (others: refused, skipped)
 
     def _error(self, measured: np.ndarray, desired: np.ndarray) -> float:
         return float(np.linalg.norm(measured - desired, axis=1).mean())
@@ -106,7 +107,7 @@ class RelaxedNewton:
         s = self.settings
         self._steps = 0
         g = np.array(poses, float)
-        if self._relax_steps() > s.budget_steps:  # not even one relaxation fits
+        if self.relax_steps() > s.budget_steps:  # not even one relaxation fits
             return g, self._error(measured, desired)
         if start_at is not None and not np.array_equal(start_at, g):
             target = np.array(start_at, float)
@@ -115,7 +116,7 @@ class RelaxedNewton:
                 allowed = self.check(here, self.to_model(target))
             except EquilibriumNotFound:
                 allowed = False
-            cost = self._move_steps(g, target) + self._relax_steps()
+            cost = self._move_steps(g, target) + self.relax_steps()
             if allowed and cost <= s.budget_steps:
                 measured = yield from self._move(g, target, measured)
                 g = target
@@ -148,7 +149,7 @@ class RelaxedNewton:
             if target is None:
                 break
             # There and back (if refused), each with a relaxation: it must fit in the budget.
-            cost = 2 * (self._move_steps(g, target) + self._relax_steps())
+            cost = 2 * (self._move_steps(g, target) + self.relax_steps())
             if self._steps + cost > s.budget_steps:
                 break
             dx = (target - g).ravel()[self.free]
@@ -187,8 +188,8 @@ class RelaxedNewton:
         change = np.abs(target - start)[moving]
         return int(np.ceil(float(np.max(change / self.bound[moving])))) if change.size else 0
 
-    def _relax_steps(self) -> int:
-        """Control steps of one relaxation with every dither cycle run."""
+    def relax_steps(self) -> int:
+        """Control steps of one relaxation (:meth:`relax`) with every dither cycle run."""
         return sum(self._cycle_steps(c) for c in range(RELAX_CYCLES)) + self._hold_steps()
 
     def _scale(self, cycle: int) -> float:
@@ -230,17 +231,20 @@ class RelaxedNewton:
         """Dither about `base`, one random direction per cycle, the amplitude (and the period)
         falling linearly to 1/12; hold; the measured shape. An amplitude that `check` refuses (the
         model's cable would snap, fold or go taut) is halved, up to four times, else that cycle
-        is skipped."""
+        is skipped (a taut cable may allow none). :attr:`cycles_run` counts the cycles
+        dithered."""
         amplitude = self._amplitude()
         try:
             eq = self.model.solve_from_points(self.to_model(base), measured)
         except EquilibriumNotFound:
             eq = None
+        self.cycles_run = 0
         for cycle in range(RELAX_CYCLES):
-            direction = self.rng.uniform(-1.0, 1.0, (2, 3))
-            offset = self._slack_offset(base, amplitude * direction * self._scale(cycle), eq)
+            direction = amplitude * self.rng.uniform(-1.0, 1.0, (2, 3)) * self._scale(cycle)
+            offset = self._slack_offset(base, direction, eq)
             if offset is None:
                 continue
+            self.cycles_run += 1
             steps = self._cycle_steps(cycle)
             for k in range(1, steps + 1):
                 self._steps += 1
