@@ -378,28 +378,46 @@ def test_a_new_run_turns_the_relaxations_on_again():
     assert planner.relax_above == pytest.approx(2.0e-3)
 
 
-def test_a_relaxation_on_the_way_in_the_last_stage_must_end_before_its_timeout():
-    """At a planned pose where the cable lags the model by 3 mm, `_lag` asks for a relaxation;
-    in the runner's last stage it does so only while one relaxation (every dither cycle and
-    the hold) still ends `STAGE_END_MARGIN_S` before the stage's timeout, else it says why.
-    A relaxation asked for keeps the model's equilibrium there as the tracked branch."""
+def _at_first_planned_pose():
+    """The route planner on bmdeform-tc4 (60 s stage timeout), reset and planned, the tracked
+    branch set at the start: (planner, the first planned poses, the model's equilibrium
+    there)."""
     from conftest import TASKS
 
     from mjcable.core.task import load_task
-    from mjcable.planners.route import execution
 
     task = load_task(TASKS / "bmdeform-tc4.toml")
-    context = PlannerContext.from_task(task, stage_timeout_s=60.0)
-    planner = make_planner("route", context)
+    planner = make_planner("route", PlannerContext.from_task(task, stage_timeout_s=60.0))
     planner.reset(task.initial, task.grasp_poses())
     planner.profiles(task.initial, task.desired, task.cable.segment_length, None)
     assert len(planner._internal) >= 2
     poses = planner._internal[0].poses
     planner._track = planner._model_start(task.initial, task.grasp_poses())
     here = planner.model.solve(planner._to_model(poses), planner._track.theta, planner._track.mu)
+    return planner, poses, here
+
+
+def _drive_relaxation(manoeuvre, measured):
+    """Every pose `manoeuvre` commands, sent the shape `measured()` after each."""
+    commanded = [next(manoeuvre)]
+    try:
+        while True:
+            commanded.append(manoeuvre.send(measured()))
+    except StopIteration:
+        return commanded
+
+
+def test_a_relaxation_on_the_way_in_the_last_stage_must_end_before_its_timeout():
+    """At a planned pose where the cable lags the model by 3 mm, `_lag` asks for a relaxation;
+    in the runner's last stage it does so only while one relaxation (every dither cycle and
+    the hold) still ends `STAGE_END_MARGIN_S` before the stage's timeout, else it says why.
+    A relaxation asked for keeps the model's equilibrium there as the tracked branch."""
+    from mjcable.planners.route import execution
+
+    planner, poses, here = _at_first_planned_pose()
     lagging = here.points + np.array([0.0, 3e-3])  # 3 mm off, every point alike
     relax_steps = planner._relaxed_newton(planner.refine, 0).relax_steps()
-    limit = int((60.0 - execution.STAGE_END_MARGIN_S) / context.dt)
+    limit = int((60.0 - execution.STAGE_END_MARGIN_S) / planner.context.dt)
 
     def ask(final, steps_so_far):
         planner._relaxed_at, planner._relaxed = -1, set()
@@ -428,30 +446,18 @@ def test_a_relaxation_that_frees_the_cable_in_part_is_repeated(left_after, relax
     """A relaxation on the way that leaves the cable more than `relax_mm` from the model's
     equilibrium, but at most 3/4 of its lag before, is repeated, at most three times in all
     (the shapes each relaxation ends at are given: the fraction of the 3 mm offset left)."""
-    from conftest import TASKS
-
-    from mjcable.core.task import load_task
     from mjcable.planners.route import execution
 
     assert execution.RELAX_GAIN == 0.75 and execution.RELAX_REPEATS == 3
-    task = load_task(TASKS / "bmdeform-tc4.toml")
-    planner = make_planner("route", PlannerContext.from_task(task, stage_timeout_s=60.0))
-    planner.reset(task.initial, task.grasp_poses())
-    planner.profiles(task.initial, task.desired, task.cable.segment_length, None)
-    poses = planner._internal[0].poses
-    planner._track = planner._model_start(task.initial, task.grasp_poses())
-    here = planner.model.solve(planner._to_model(poses), planner._track.theta, planner._track.mu)
+    planner, poses, here = _at_first_planned_pose()
     offset = np.array([0.0, 3e-3])
     lag = planner._lag(here.points + offset, poses, False)
     assert lag == pytest.approx(3e-3)
-    manoeuvre = planner._relaxation(here.points + offset, poses, lag, False)
-    commanded = [next(manoeuvre)]
     lags = planner._diag["route_relaxed_lags_mm"]
-    try:
-        while True:  # the shape each relaxation (the len(lags)-th) measures throughout
-            commanded.append(manoeuvre.send(here.points + left_after[len(lags) - 1] * offset))
-    except StopIteration:
-        pass
+    commanded = _drive_relaxation(  # the shape each relaxation (the len(lags)-th) measures
+        planner._relaxation(here.points + offset, poses, lag, False),
+        lambda: here.points + left_after[len(lags) - 1] * offset,
+    )
     assert len(lags) == relaxations
     expected = [3.0] + [round(3.0 * f, 3) for f in left_after[: relaxations - 1]]
     assert lags == pytest.approx(expected, abs=1e-3)
@@ -463,28 +469,13 @@ def test_a_relaxation_the_model_allows_no_dither_for_teaches_nothing():
     """Where the model refuses every dither cycle (a taut cable), the relaxation only holds:
     the cable not moving says nothing of friction, so relaxations stay on, and that stage's
     closed loop runs (it is not marked relaxed); the diagnostics count it."""
-    from conftest import TASKS
-
-    from mjcable.core.task import load_task
-
-    task = load_task(TASKS / "bmdeform-tc4.toml")
-    planner = make_planner("route", PlannerContext.from_task(task, stage_timeout_s=60.0))
-    planner.reset(task.initial, task.grasp_poses())
-    planner.profiles(task.initial, task.desired, task.cable.segment_length, None)
-    poses = planner._internal[0].poses
-    planner._track = planner._model_start(task.initial, task.grasp_poses())
-    here = planner.model.solve(planner._to_model(poses), planner._track.theta, planner._track.mu)
+    planner, poses, here = _at_first_planned_pose()
     lagging = here.points + np.array([0.0, 3e-3])
     lag = planner._lag(lagging, poses, False)
     assert lag is not None and planner._relaxed == {0}
     planner._move_allowed = lambda eq, target: False
-    manoeuvre = planner._relaxation(lagging, poses, lag, False)
-    commanded = [next(manoeuvre)]
-    try:
-        while True:
-            commanded.append(manoeuvre.send(lagging))  # it does not move
-    except StopIteration:
-        pass
+    # the cable does not move
+    commanded = _drive_relaxation(planner._relaxation(lagging, poses, lag, False), lambda: lagging)
     assert all(np.array_equal(c, poses) for c in commanded)  # held, never dithered
     assert planner._diag["route_relax_undithered"] == 1
     assert "route_relax_off" not in planner._diag and planner.relax_above == 1e-3
