@@ -93,7 +93,8 @@ class RunConfig:
                 raise ConfigError(f"--{name.replace('_', '-')}: expected a number > 0, got {value}")
         for name in ("initial_settle_s", "settle_s", "stall_fraction", "stall_floor_mm_s"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if not (number and math.isfinite(value) and value >= 0):
                 raise ConfigError(
                     f"--{name.replace('_', '-')}: expected a number >= 0, got {value}"
                 )

@@ -416,19 +416,22 @@ def test_a_relaxation_on_the_way_in_the_last_stage_must_end_before_its_timeout()
 
     planner, poses, here = _at_first_planned_pose()
     lagging = here.points + np.array([0.0, 3e-3])  # 3 mm off, every point alike
-    relax_steps = planner._relaxed_newton(planner.refine, 0).relax_steps()
-    limit = int((60.0 - execution.STAGE_END_MARGIN_S) / planner.context.dt)
+    # one relaxation: 815 control steps (the refinement's test above); the last stage's 60 s
+    # less the 2 s margin: 5800 steps of 0.01 s
+    relax_steps, limit = 815, 5800
+    assert execution.STAGE_END_MARGIN_S == 2.0 and planner.context.dt == 0.01
 
-    def ask(final, steps_so_far):
+    def ask(steps_so_far):  # steps in the runner's last stage so far; 0: not in it
         planner._relaxed_at, planner._relaxed = -1, set()
         planner._final_steps = steps_so_far
         planner._diag.pop("route_relax_skipped", None)
-        return planner._lag(lagging, poses, final)
+        asked = planner._lag(lagging, poses)
+        return None if asked is None else asked[0]
 
-    assert ask(False, limit) == pytest.approx(3e-3)  # not the last stage: no timeout to meet
+    assert ask(0) == pytest.approx(3e-3)  # not the last stage: no timeout to meet
     assert planner._track is not None and np.allclose(planner._track.points, here.points)
-    assert ask(True, limit - relax_steps) == pytest.approx(3e-3)  # it just fits
-    assert ask(True, limit - relax_steps + 1) is None
+    assert ask(limit - relax_steps) == pytest.approx(3e-3)  # it just fits
+    assert ask(limit - relax_steps + 1) is None
     assert planner._diag["route_relax_skipped"] == "no time left in the last stage"
     assert planner._relaxed == set()
 
@@ -451,11 +454,11 @@ def test_a_relaxation_that_frees_the_cable_in_part_is_repeated(left_after, relax
     assert execution.RELAX_GAIN == 0.75 and execution.RELAX_REPEATS == 3
     planner, poses, here = _at_first_planned_pose()
     offset = np.array([0.0, 3e-3])
-    lag = planner._lag(here.points + offset, poses, False)
-    assert lag == pytest.approx(3e-3)
+    lag, at = planner._lag(here.points + offset, poses)
+    assert lag == pytest.approx(3e-3) and at is planner._track
     lags = planner._diag["route_relaxed_lags_mm"]
     commanded = _drive_relaxation(  # the shape each relaxation (the len(lags)-th) measures
-        planner._relaxation(here.points + offset, poses, lag, False),
+        planner._relaxation(here.points + offset, poses, lag, at),
         lambda: here.points + left_after[len(lags) - 1] * offset,
     )
     assert len(lags) == relaxations
@@ -471,12 +474,47 @@ def test_a_relaxation_the_model_allows_no_dither_for_teaches_nothing():
     closed loop runs (it is not marked relaxed); the diagnostics count it."""
     planner, poses, here = _at_first_planned_pose()
     lagging = here.points + np.array([0.0, 3e-3])
-    lag = planner._lag(lagging, poses, False)
-    assert lag is not None and planner._relaxed == {0}
+    lag, at = planner._lag(lagging, poses)
+    assert planner._relaxed == {0}
     planner._move_allowed = lambda eq, target: False
     # the cable does not move
-    commanded = _drive_relaxation(planner._relaxation(lagging, poses, lag, False), lambda: lagging)
+    commanded = _drive_relaxation(planner._relaxation(lagging, poses, lag, at), lambda: lagging)
     assert all(np.array_equal(c, poses) for c in commanded)  # held, never dithered
     assert planner._diag["route_relax_undithered"] == 1
     assert "route_relax_off" not in planner._diag and planner.relax_above == 1e-3
     assert planner._relaxed == set()
+
+
+@pytest.mark.parametrize("first_step, relaxations", [(1, 2), (5800 - 815 - 100, 1)])
+def test_a_repeat_in_the_last_stage_must_also_end_before_its_timeout(first_step, relaxations):
+    """In the runner's last stage (its step count going on with every command), the cable
+    freed in part (1.2 mm of the 3 mm left, then 0.3 mm) is relaxed again only where a second
+    relaxation of 815 steps still ends 5800 steps into the stage; 100 steps short, it is not."""
+    planner, poses, here = _at_first_planned_pose()
+    offset = np.array([0.0, 3e-3])
+    planner._final_steps = first_step
+    lag, at = planner._lag(here.points + offset, poses)
+    lags = planner._diag["route_relaxed_lags_mm"]
+
+    def measured():
+        planner._final_steps += 1  # as plan() counts each step of the last stage
+        return here.points + (0.4, 0.1)[len(lags) - 1] * offset
+
+    _drive_relaxation(planner._relaxation(here.points + offset, poses, lag, at), measured)
+    assert len(lags) == relaxations
+
+
+def test_a_repeat_the_model_allows_no_dither_for_ends_the_repeats():
+    """The second relaxation of a cable freed in part, every dither refused: it only holds,
+    is counted, and no third follows (the lag left would have asked for one)."""
+    planner, poses, here = _at_first_planned_pose()
+    offset = np.array([0.0, 3e-3])
+    lag, at = planner._lag(here.points + offset, poses)
+    lags = planner._diag["route_relaxed_lags_mm"]
+    allowed = planner._move_allowed
+    planner._move_allowed = lambda eq, target: len(lags) < 2 and allowed(eq, target)
+    _drive_relaxation(
+        planner._relaxation(here.points + offset, poses, lag, at),
+        lambda: here.points + (0.7, 0.5, 0.37)[len(lags) - 1] * offset,
+    )
+    assert len(lags) == 2 and planner._diag["route_relax_undithered"] == 1

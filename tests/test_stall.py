@@ -66,3 +66,23 @@ def test_the_runner_floor_is_one_micrometre_a_second_and_refuses_a_negative_one(
     assert RunConfig().stall_floor_mm_s == 0.001
     with pytest.raises(ConfigError, match="--stall-floor-mm-s"):
         RunConfig(stall_floor_mm_s=-1.0).validate()
+
+
+def test_without_a_floor_the_rule_is_the_fraction_alone():
+    """floor = 0: on random error and pose series, stalled exactly where the error has not
+    fallen below (1 - fraction) times the window's first less 0.1 um, the poses near still."""
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        stall = Stall(0.05, 0.01, ETA, floor=0.0)
+        errors = np.cumsum(rng.uniform(-1e-5, 1.2e-5, 40)) + 1e-3
+        poses = np.cumsum(rng.uniform(-1, 1, (40, 6)) * ETA * 0.01 * 0.3, axis=0)
+        for i in range(40):
+            t = (i + 1) * 0.01
+            said = stall.update(t, errors[i], poses[i])
+            if i < 5:  # a window of 0.05 s spans 6 samples, the first at 0.01 s
+                assert not said
+                continue
+            reach = ETA * 0.05
+            moved = np.max(np.abs(poses[i] - poses[i - 5]) / reach)
+            expected = errors[i] > 0.99 * errors[i - 5] - 1e-7 and moved < 0.25
+            assert said == expected

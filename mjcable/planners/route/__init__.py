@@ -73,8 +73,8 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
   and hold (the refinement's relaxation, below), and that stage's closed loop is left out:
   it would drag the cable again; the runner's stall rule ends the stage. One that frees the
   cable only in part (still more than `relax_mm` off, but by at most 3/4 of the lag before)
-  is repeated, up to three at a pose; in the runner's last stage (after a replan) a
-  relaxation starts only where it ends 2 s before the stage's timeout. The branch followed
+  is repeated, up to three at a pose; while the runner is in its last stage a relaxation
+  starts only where it ends 2 s before the stage's timeout. The branch followed
   stays the model's equilibrium at the pose, so a relaxation that snapped the cable leads to
   a replan like any other snap.
 

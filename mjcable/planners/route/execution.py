@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from mjcable.cables.shape_model import EquilibriumNotFound
+from mjcable.cables.shape_model import Equilibrium, EquilibriumNotFound
 from mjcable.core.metrics import point_errors
 from mjcable.planners.base import Planner
 from mjcable.planners.route.identify import fit_joint_model, prediction_error
@@ -157,9 +157,9 @@ class Execution(Planner):
         last = len(self._internal) - 1
         cap = last if (self._replanned or stage == len(self._stages) - 1) else stage
         while self._cursor <= cap and np.array_equal(poses, self._internal[self._cursor].poses):
-            lag = self._lag(measured, poses, self._is_final(profile))
+            lag = self._lag(measured, poses)
             if lag is not None:
-                self._relaxing = self._relaxation(measured, poses, lag, self._is_final(profile))
+                self._relaxing = self._relaxation(measured, poses, *lag)
                 return next(self._relaxing)
             self._cursor += 1
         if self._cursor <= cap:
@@ -211,16 +211,16 @@ class Execution(Planner):
     def _refine_settings(self) -> RefineSettings:
         """The refinement's settings, its budget cut to end `STAGE_END_MARGIN_S` before the
         runner's stage timeout (counted from the last stage's start) where the context has one."""
-        left = self._final_steps_left()
+        left = self._last_stage_steps_left()
         if left is None:
             return self.refine
         return replace(self.refine, budget_steps=max(0, min(self.refine.budget_steps, left)))
 
-    def _final_steps_left(self) -> int | None:
+    def _last_stage_steps_left(self) -> int | None:
         """Control steps left in the runner's last stage before `STAGE_END_MARGIN_S` ahead of
-        its timeout; None where the context has no timeout."""
+        its timeout; None before that stage and where the context has no timeout."""
         limit = self.context.stage_timeout_s
-        if limit is None:
+        if limit is None or self._final_steps == 0:
             return None
         return int((limit - STAGE_END_MARGIN_S) / self.context.dt) - self._final_steps
 
@@ -228,12 +228,12 @@ class Execution(Planner):
         """The measured shape's mean point distance to the desired shape, m."""
         return float(point_errors(measured, self._desired).mean())
 
-    def _lag(self, measured: np.ndarray, poses: np.ndarray, final: bool) -> float | None:
+    def _lag(self, measured: np.ndarray, poses: np.ndarray) -> tuple[float, Equilibrium] | None:
         """At planned pose `_cursor` (reached, not the last, not yet tested): the measured
         cable's mean distance (m) from the model's equilibrium there, on the branch being
-        followed, where that less its scatter is above `relax_mm` and (in the runner's last
-        stage, `final`) a relaxation ends before the margin ahead of its timeout; else None.
-        The equilibrium becomes the tracked branch."""
+        followed, and that equilibrium, where the distance less the shapes' scatter is above
+        `relax_mm` and (in the runner's last stage) a relaxation ends before the margin ahead
+        of its timeout; else None. The equilibrium becomes the tracked branch."""
         k = self._cursor
         if self.relax_above <= 0 or k >= len(self._internal) - 1 or self._relaxed_at == k:
             return None
@@ -247,31 +247,33 @@ class Execution(Planner):
         self._relaxed_at = k  # once per planned pose, whatever the answer
         if lag - self._scatter_floor(self._recent) <= self.relax_above:
             return None
-        left = self._final_steps_left() if final else None
-        if left is not None and self._relaxed_newton(self.refine, 0).relax_steps() > left:
+        if not self._relaxation_fits():
             self._diag["route_relax_skipped"] = "no time left in the last stage"
             return None
         self._track = here
         self._diag.setdefault("route_relaxed_lags_mm", []).append(round(lag * 1e3, 3))
         self._relaxed.add(k)
-        return lag
+        return lag, here
 
-    def _relaxation(self, measured: np.ndarray, poses: np.ndarray, lag: float, final: bool):
+    def _relaxation_fits(self) -> bool:
+        """One relaxation (every dither cycle and the hold) ends before the margin ahead of
+        the runner's last stage's timeout, or the runner is not in its last stage."""
+        left = self._last_stage_steps_left()
+        return left is None or self._relaxed_newton(self.refine, 0).relax_steps() <= left
+
+    def _relaxation(self, measured: np.ndarray, poses: np.ndarray, lag: float, here: Equilibrium):
         """Dither about `poses` and hold (the refinement's relaxation). The tracked branch
-        stays the model's equilibrium at `poses` (set by :meth:`_lag`): a relaxation that
-        snapped the cable shows to the branch test as one that left it. Where the cable
+        stays `here`, the model's equilibrium at `poses` (set by :meth:`_lag`): a relaxation
+        that snapped the cable shows to the branch test as one that left it. Where the cable
         slipped less than :data:`SLIP_FRACTION` of `relax_mm`, friction was not what held it
         `lag` (m) off: relaxations end, and this stage's closed loop runs. Where it is still
-        more than `relax_mm` off but at most :data:`RELAX_GAIN` of the lag before, it is
-        relaxed again, up to :data:`RELAX_REPEATS` times (in the last stage, while that ends
-        before the margin ahead of its timeout)."""
+        more than `relax_mm` off (less the shapes' scatter) but at most :data:`RELAX_GAIN` of
+        the lag before, it is relaxed again, up to :data:`RELAX_REPEATS` times (in the
+        runner's last stage, while one still ends before the margin ahead of its timeout)."""
         relaxer = self._relaxed_newton(self.refine, self._refine_seed + self._cursor)
         relaxed = yield from relaxer.relax(np.array(poses, float), measured)
-        if relaxer.cycles_run == 0:
-            # No dither the model allowed (a taut cable): nothing learnt of friction, nothing
-            # relaxed; this stage's closed loop runs.
-            self._diag["route_relax_undithered"] = self._diag.get("route_relax_undithered", 0) + 1
-            self._relaxed.discard(self._cursor)
+        if self._undithered(relaxer):
+            self._relaxed.discard(self._cursor)  # nothing relaxed: this stage's loop runs
             return
         # between two noisy shapes, sqrt(2) times one's scatter is noise, not slip
         scatter = self._scatter_floor(self._recent)
@@ -284,19 +286,26 @@ class Execution(Planner):
                 f"a relaxation moved the cable {slip * 1e3:.3f} mm for a lag of {lag * 1e3:.3f} mm"
             )
             return
-        here = self._track.points
         for _ in range(RELAX_REPEATS - 1):
-            left = float(np.linalg.norm(relaxed - here, axis=1).mean()) - scatter
-            if left <= self.relax_above or left > RELAX_GAIN * lag:
+            left = float(np.linalg.norm(relaxed - here.points, axis=1).mean())
+            if left - scatter <= self.relax_above or left > RELAX_GAIN * lag:
                 return
-            steps_left = self._final_steps_left() if final else None
-            if steps_left is not None and relaxer.relax_steps() > steps_left:
+            if not self._relaxation_fits():
                 return
             lag = left
             self._diag["route_relaxed_lags_mm"].append(round(lag * 1e3, 3))
             relaxed = yield from relaxer.relax(np.array(poses, float), relaxed)
-            if relaxer.cycles_run == 0:
+            if self._undithered(relaxer):
                 return
+
+    def _undithered(self, relaxer: RelaxedNewton) -> bool:
+        """True (and counted in the diagnostics) where the model allowed none of the last
+        relaxation's dither cycles (a taut cable): it relaxed nothing, and the cable not
+        moving says nothing of friction."""
+        if relaxer.cycles_run > 0:
+            return False
+        self._diag["route_relax_undithered"] = self._diag.get("route_relax_undithered", 0) + 1
+        return True
 
     def _relaxed_newton(self, settings: RefineSettings, seed: int) -> RelaxedNewton:
         """The refinement's machinery on the closed loop's model, with `settings` and its

@@ -116,9 +116,12 @@ class RoutePlanner(Execution):
       move it along, and the lag grows leg by leg until the cable is dragged across a fold
       (the two inversions of README, "The default cable": 120 and 108 mm off with `route`'s
       own path driven straight on `mujoco`, 0.25 and 0.31 mm with a relaxation at each pose).
-      Relaxations end once one moves the cable less than
+      One that frees the cable in part (still more than `relax_mm` off, by at most
+      :data:`~mjcable.planners.route.execution.RELAX_GAIN` of the lag before) is repeated,
+      up to :data:`~mjcable.planners.route.execution.RELAX_REPEATS` at a pose. Relaxations
+      end once one moves the cable less than
       :data:`~mjcable.planners.route.execution.SLIP_FRACTION` of `relax_mm` (no friction held
-      it).
+      it); one in which the model allowed no dither (a taut cable) says nothing of that.
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
       0.3 with six 5 mm cycles) is as large as what it could gain.
