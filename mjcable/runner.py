@@ -56,9 +56,11 @@ class RunConfig:
     final_tol_mm: float = 0.01
     stall_window_s: float = 1.0
     stall_fraction: float = 0.01
-    #: An improvement slower than this (mm/s) is a stall however small the error (one tenth of
-    #: `final_tol_mm` per second: at that pace the last 0.01 mm would take 10 s).
-    stall_floor_mm_s: float = 0.001
+    #: An improvement slower than this (mm/s) is a stall however small the error: half of
+    #: `final_tol_mm` a second, at which pace a loop is done for any purpose of the 1 mm
+    #: success criterion (a cable on a table creeps toward the goal at 2-5 um/s with the
+    #: grippers held, or a slow loop converges by 3 % a second at 0.1 mm, for 60 s).
+    stall_floor_mm_s: float = 0.005
     stage_timeout_s: float = 60.0
     initial_settle_s: float = 0.5
     settle_s: float = 1.0

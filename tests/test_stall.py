@@ -60,12 +60,13 @@ def test_moving_poses_are_not_a_stall_even_below_the_floor():
         assert not stall.update(t, 10e-6, poses)
 
 
-def test_the_runner_floor_is_one_micrometre_a_second_and_refuses_a_negative_one():
+def test_the_runner_floor_is_five_micrometres_a_second_and_refuses_a_bad_one():
     from mjcable.errors import ConfigError
 
-    assert RunConfig().stall_floor_mm_s == 0.001
-    with pytest.raises(ConfigError, match="--stall-floor-mm-s"):
-        RunConfig(stall_floor_mm_s=-1.0).validate()
+    assert RunConfig().stall_floor_mm_s == 0.005
+    for bad in (-1.0, math.nan, "1", True):
+        with pytest.raises(ConfigError, match="--stall-floor-mm-s"):
+            RunConfig(stall_floor_mm_s=bad).validate()
 
 
 def test_without_a_floor_the_rule_is_the_fraction_alone():
