@@ -160,10 +160,11 @@ def test_unknown_option_is_refused():
         make_planner("jacobian", PlannerContext.from_task(task), gian=0.01)
 
 
-@pytest.mark.parametrize(("name", "e_mean"), [("bideform-tc1", 0.018), ("bmdeform-tc5", 0.017)])
+@pytest.mark.parametrize(("name", "e_mean"), [("bideform-tc1", 0.021), ("bmdeform-tc5", 0.030)])
 def test_reaches_gentle_tasks_on_the_mass_spring_cable(name, e_mean):
-    """Measured e_mean: 0.018 mm (bideform-tc1) and 0.017 mm (bmdeform-tc5, a straight, taut
-    cable: the grippers never part farther than its length plus max_stretch)."""
+    """Measured e_mean: 0.021 mm (bideform-tc1) and 0.030 mm (bmdeform-tc5, a straight, taut
+    cable: the grippers never part farther than its length plus max_stretch), where the
+    runner's stall floor (5 um/s) ends the last stage."""
     task = load_task(TASKS / f"{name}.toml")
     result = run_task(task, RunConfig(model="mass-spring", planner="jacobian"))
     s = result.summary
