@@ -50,3 +50,12 @@ def test_wrap_angle_works_elementwise():
     np.testing.assert_allclose(
         wrap_angle(np.array([3 * math.pi, -3 * math.pi, 0.5])), [math.pi, math.pi, 0.5]
     )
+
+
+def test_mean_point_distance_is_e_mean_in_metres():
+    """Two points 5 m and 0 m apart (a 3-4-5 triangle): mean 2.5 m."""
+    from mjcable.core.metrics import mean_point_distance
+
+    a = np.array([[0.0, 0.0], [1.0, 1.0]])
+    b = np.array([[3.0, 4.0], [1.0, 1.0]])
+    assert mean_point_distance(a, b) == 2.5

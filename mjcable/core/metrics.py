@@ -19,6 +19,11 @@ def point_errors(shape: np.ndarray, desired: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.asarray(shape) - np.asarray(desired), axis=1)
 
 
+def mean_point_distance(shape: np.ndarray, other: np.ndarray) -> float:
+    """The mean of the point distances ||t_i - c_i|| (metres): e_mean in metres."""
+    return float(point_errors(shape, other).mean())
+
+
 def shape_metrics(shape: np.ndarray, desired: np.ndarray) -> dict[str, float]:
     """The paper's metrics in millimetres."""
     d = point_errors(shape, desired)

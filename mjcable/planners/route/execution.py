@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mjcable.cables.shape_model import Equilibrium, EquilibriumNotFound
-from mjcable.core.metrics import point_errors
+from mjcable.core.metrics import mean_point_distance
 from mjcable.planners.base import Planner
 from mjcable.planners.route.identify import fit_joint_model, prediction_error
 from mjcable.planners.route.refine import RefineSettings, RelaxedNewton
@@ -226,7 +226,7 @@ class Execution(Planner):
 
     def _error(self, measured: np.ndarray) -> float:
         """The measured shape's mean point distance to the desired shape, m."""
-        return float(point_errors(measured, self._desired).mean())
+        return mean_point_distance(measured, self._desired)
 
     def _lag(self, measured: np.ndarray, poses: np.ndarray) -> tuple[float, Equilibrium] | None:
         """At planned pose `_cursor` (reached, not the last, not yet tested): the measured
@@ -243,7 +243,7 @@ class Execution(Planner):
             here = self.model.solve(self._to_model(poses), self._track.theta, self._track.mu)
         except EquilibriumNotFound:
             return None
-        lag = float(np.linalg.norm(measured - here.points, axis=1).mean())
+        lag = mean_point_distance(measured, here.points)
         self._relaxed_at = k  # once per planned pose, whatever the answer
         if lag - self._scatter_floor(self._recent) <= self.relax_above:
             return None
@@ -277,7 +277,7 @@ class Execution(Planner):
             return
         # between two noisy shapes, sqrt(2) times one's scatter is noise, not slip
         scatter = self._scatter_floor(self._recent)
-        slip = float(np.linalg.norm(relaxed - measured, axis=1).mean())
+        slip = mean_point_distance(relaxed, measured)
         slip -= math.sqrt(2.0) * scatter
         if slip < SLIP_FRACTION * self.relax_above:
             self.relax_above = 0.0
@@ -287,7 +287,7 @@ class Execution(Planner):
             )
             return
         for _ in range(RELAX_REPEATS - 1):
-            left = float(np.linalg.norm(relaxed - here.points, axis=1).mean())
+            left = mean_point_distance(relaxed, here.points)
             if left - scatter <= self.relax_above or left > RELAX_GAIN * lag:
                 return
             if not self._relaxation_fits():
@@ -368,7 +368,7 @@ class Execution(Planner):
                 # Two frames a window apart: requiring every frame of the window within REST_MM
                 # of the last, a stalled mass-spring cable never passed in 4 s (seen on a C-to-S
                 # with 30 % scatter, which then ended 2.64 mm off against 1.95).
-                moved = np.linalg.norm(history[-1] - history[-1 - window], axis=1).mean()
+                moved = mean_point_distance(history[-1], history[-1 - window])
                 if moved < REST_MM * 1e-3:
                     self._restless = False
                     self._identify(history[-1], poses, (len(history) - 1) * self.context.dt)
@@ -495,7 +495,7 @@ class Execution(Planner):
             return True
         if self._track is None:
             return False
-        gap = np.linalg.norm(self._track.points - self._goal_eq.points, axis=1).mean()
+        gap = mean_point_distance(self._track.points, self._goal_eq.points)
         return float(gap) < self.handover
 
     def _move_allowed(self, eq, target: np.ndarray) -> bool:
@@ -524,7 +524,7 @@ class Execution(Planner):
             return False
         if self._diag["route_replans"] >= self.max_replans:
             return False
-        far = float(np.linalg.norm(measured - self._track.points, axis=1).mean())
+        far = mean_point_distance(measured, self._track.points)
         self._since_settle += 1
         if far <= self.replan:
             self._on_branch = True

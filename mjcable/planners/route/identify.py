@@ -36,6 +36,7 @@ import numpy as np
 
 from mjcable.cables.shape_model import ElasticaModel, EquilibriumNotFound
 from mjcable.core.geometry import segment_angles, wrap_angle_low
+from mjcable.core.metrics import mean_point_distance
 
 #: Prior standard deviations of the fit: of each joint weight about 1, of each c_j = k_j gamma0_j
 #: about 0 (rad), and of an equation's residual (rad): a residual far below a joint angle lets the
@@ -109,7 +110,7 @@ def prediction_error(
             eq = model.solve_from_points(np.asarray(g, float), np.asarray(points, float))
         except EquilibriumNotFound:
             return float("inf")
-        error = float(np.linalg.norm(eq.points - points, axis=1).mean())
+        error = mean_point_distance(eq.points, points)
         if not math.isfinite(error):
             return float("inf")
         worst = max(worst, error)

@@ -14,6 +14,7 @@ import numpy as np
 from mjcable.cables.shape_model import ENDS, ElasticaModel, Equilibrium, EquilibriumNotFound
 from mjcable.core import workspace
 from mjcable.core.geometry import segment_angles, wrap_angle_low
+from mjcable.core.metrics import mean_point_distance
 from mjcable.core.path import generate_path
 from mjcable.errors import ConfigError
 from mjcable.planners import PlannerContext
@@ -355,7 +356,7 @@ class RoutePlanner(Execution):
         for ends in ENDS:
             try:
                 eq = self._shape_model(ends).solve_from_points(poses, measured)
-                errors[ends] = float(np.linalg.norm(eq.points - measured, axis=1).mean())
+                errors[ends] = mean_point_distance(eq.points, measured)
             except EquilibriumNotFound:
                 errors[ends] = math.inf
             self._ends_mm[ends] = mm_or_none(errors[ends])

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjcable.cables.shape_model import ElasticaModel, Equilibrium, EquilibriumNotFound
+from mjcable.core.metrics import mean_point_distance
 from mjcable.planners import PlannerContext
 
 #: Dither cycles per relaxation; their amplitude falls linearly (to 1/12), and each cycle's period
@@ -92,7 +93,7 @@ class RelaxedNewton:
         self.cycles_run = 0  # dither cycles of the last relaxation (others: refused, skipped)
 
     def _error(self, measured: np.ndarray, desired: np.ndarray) -> float:
-        return float(np.linalg.norm(measured - desired, axis=1).mean())
+        return mean_point_distance(measured, desired)
 
     def run(
         self,
@@ -180,7 +181,7 @@ class RelaxedNewton:
     def _left(self, before: np.ndarray, after: np.ndarray) -> bool:
         """A relaxation that moved the cable farther (mean) than `leave_m` has taken it off
         the branch it was on (seen: 47 mm, a snap): the refinement ends there."""
-        self.left = float(np.linalg.norm(after - before, axis=1).mean()) > self.settings.leave_m
+        self.left = mean_point_distance(after, before) > self.settings.leave_m
         return self.left
 
     def _move_steps(self, start: Poses, target: Poses) -> int:
