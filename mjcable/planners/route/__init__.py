@@ -58,14 +58,20 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
   model Jacobian), which also closes the loop on the desired shape in the last stage.
 - While moving along the path, the model's equilibrium is followed at the commanded poses.
   When the measured shape is more than `replan_mm` (mean) from it and settles, on the model,
-  onto another branch (twice in a row, 10 control steps apart), the cable has left the planned
-  branch: the planner searches again from there and the current poses (at most `max_replans`
-  times). The runner cannot take new profiles, so after a replan the planner follows its own
-  new path to its end whatever stage the runner is in, then closes the loop on the desired
-  shape; the runner's remaining intermediate stages end by stalling once the poses stop
-  moving, and its last stage (the desired shape) is the same in both. A replanned path that
-  turns back on itself while the runner is in its last stage can trip the runner's stall test
-  (no progress of the poses or of the error for 1 s) and end the run early.
+  onto another branch (twice in a row, 10 control steps apart; once, right after a relaxation
+  on the way, below: a relaxed cable is at rest, not in the middle of a snap), the cable has
+  left the planned branch: the planner searches again from there and the current poses (at
+  most `max_replans` times). The runner cannot take new profiles, so after a replan the planner
+  follows its own new path to its end whatever stage the runner is in, then closes the loop on
+  the desired shape; the runner's remaining intermediate stages end by stalling once the poses
+  stop moving, and its last stage (the desired shape) is the same in both.
+- Along a replanned path, and along the plan while the runner is in its last stage, the
+  planner is busy until its closed loop takes over: the errors the runner's stall rule watches
+  need not fall meanwhile (a path that flips a branch first moves away from the stage
+  profiles; a cable that friction holds behind the model nears the goal by less than the rule
+  asks), and the stage timeouts still bound them. The last leg hands the cable to the closed
+  loop once the model's shape is within `handover_mm` of the goal or the measured error has
+  not improved for 20 control steps.
 - On a table, friction holds the cable behind the equilibrium the grippers move it along, and
   the lag grows from leg to leg until it is dragged across a fold. At each planned pose but
   the last, where the measured shape is farther than `relax_mm` (mean, less the measurement's
@@ -76,7 +82,9 @@ Execution (:meth:`RoutePlanner.plan`), closed loop on the measured shape:
   is repeated, up to three at a pose; while the runner is in its last stage a relaxation
   starts only where it ends 2 s before the stage's timeout. The branch followed
   stays the model's equilibrium at the pose, so a relaxation that snapped the cable leads to
-  a replan like any other snap.
+  a replan like any other snap; so does one that leaves the cable bowed the other way (a
+  straight cable dragged sideways across the table bows backward, and friction holds it on
+  the model's other branch).
 
 Refinement (`refine_iterations`, 8 by default; 0 turns it off): where the last stage's closed
 loop has not bettered the measured error by 1 % for 20 control steps and it is above

@@ -105,10 +105,22 @@ class Execution(Planner):
 
     def busy(self) -> bool:
         """True while a refinement or a relaxation on the way dithers or steps (its error does
-        not fall within a window), and while the closed loop moves toward a fitted model's fixed
-        point (it may first pass shapes no better than the stall it left)."""
+        not fall within a window), while the closed loop moves toward a fitted model's fixed
+        point (it may first pass shapes no better than the stall it left), and on the way
+        (:meth:`_on_the_way`)."""
         busy = self._refining is not None or self._resting is not None or self._identifying
-        return busy or self._relaxing is not None
+        return busy or self._relaxing is not None or self._on_the_way()
+
+    def _on_the_way(self) -> bool:
+        """True while the plan's poses are followed, before the closed loop takes over, in the
+        runner's last stage or on a replanned path: the path goes by its own poses, and the
+        errors the stall rule watches need not fall meanwhile (a cable that friction holds
+        behind the model improves by less than the rule asks, seen 0.07 mm/s at 7 mm; a path
+        that flips a branch first moves away from the stage profiles), so the rule must not
+        end those stages (their timeouts still do; :meth:`_hand_over` ends a last leg that
+        makes no progress)."""
+        on_way = self._stages and not self._delegate and self._cursor <= len(self._internal) - 1
+        return bool(on_way) and (self._replanned or self._final_steps > 0)
 
     def plan(self, measured: np.ndarray, poses: np.ndarray, profile: np.ndarray) -> np.ndarray:
         poses = np.asarray(poses, float)
@@ -269,12 +281,37 @@ class Execution(Planner):
         `lag` (m) off: relaxations end, and this stage's closed loop runs. Where it is still
         more than `relax_mm` off (less the shapes' scatter) but at most :data:`RELAX_GAIN` of
         the lag before, it is relaxed again, up to :data:`RELAX_REPEATS` times (in the
-        runner's last stage, while one still ends before the margin ahead of its timeout)."""
+        runner's last stage, while one still ends before the margin ahead of its timeout).
+        A cable relaxed and still more than `replan_mm` from `here` is tested for its branch
+        at once (:meth:`_test_relaxed`)."""
+        relaxed = yield from self._relax_at(measured, poses, lag, here)
+        if relaxed is not None:
+            self._test_relaxed(relaxed, poses, here)
+
+    def _test_relaxed(self, relaxed: np.ndarray, poses: np.ndarray, here: Equilibrium) -> None:
+        """Where the relaxed cable is more than `replan_mm` from `here` and settles on the model
+        on another branch, the next branch test replans from there (:meth:`_left_branch`). A
+        dithered and held cable has come to rest: no snap is under way, and one test suffices
+        (seen: a straight cable dragged sideways on a table bowed to the side opposite the
+        plan's; friction held it there, 12 mm off, from the first planned pose on)."""
+        self._settled = None  # an earlier test's, from before the relaxation
+        if not self._replans_left() or mean_point_distance(relaxed, here.points) <= self.replan:
+            return
+        try:
+            settled = self._model_start(relaxed, poses)
+        except EquilibriumNotFound:
+            return
+        if not self.checks.same_branch(settled, here):
+            self._settled, self._relaxed_elsewhere = settled, True
+
+    def _relax_at(self, measured: np.ndarray, poses: np.ndarray, lag: float, here: Equilibrium):
+        """The relaxations of :meth:`_relaxation`; the last relaxed shape, or None where nothing
+        was relaxed (no dither allowed) or friction did not hold the cable."""
         relaxer = self._relaxed_newton(self.refine, self._refine_seed + self._cursor)
         relaxed = yield from relaxer.relax(np.array(poses, float), measured)
         if self._undithered(relaxer):
             self._relaxed.discard(self._cursor)  # nothing relaxed: this stage's loop runs
-            return
+            return None
         # between two noisy shapes, sqrt(2) times one's scatter is noise, not slip
         scatter = self._scatter_floor(self._recent)
         slip = mean_point_distance(relaxed, measured)
@@ -285,18 +322,19 @@ class Execution(Planner):
             self._diag["route_relax_off"] = (
                 f"a relaxation moved the cable {slip * 1e3:.3f} mm for a lag of {lag * 1e3:.3f} mm"
             )
-            return
+            return None
         for _ in range(RELAX_REPEATS - 1):
             left = mean_point_distance(relaxed, here.points)
             if left - scatter <= self.relax_above or left > RELAX_GAIN * lag:
-                return
+                return relaxed
             if not self._relaxation_fits():
-                return
+                return relaxed
             lag = left
             self._diag["route_relaxed_lags_mm"].append(round(lag * 1e3, 3))
             relaxed = yield from relaxer.relax(np.array(poses, float), relaxed)
             if self._undithered(relaxer):
-                return
+                break  # held still meanwhile: still the relaxed cable
+        return relaxed
 
     def _undithered(self, relaxer: RelaxedNewton) -> bool:
         """True (and counted in the diagnostics) where the model allowed none of the last
@@ -512,7 +550,9 @@ class Execution(Planner):
         an S shape). The test is where the measured shape settles on the model: on the tracked
         branch, nothing to do; elsewhere, replan from there. It runs at most every
         `SETTLE_EVERY` control steps while the shapes stay far apart, and a replan needs two
-        tests in a row that agree."""
+        tests in a row that agree, or one after a relaxation (:meth:`_test_relaxed`). With no
+        replan left the test decides nothing: the cable counts as on the branch (the last
+        leg's hand-over may go by its error)."""
         try:
             if self._track is None:
                 self._track = self._model_start(measured, poses)
@@ -521,9 +561,14 @@ class Execution(Planner):
                 self._track = self.model.solve(model_poses, self._track.theta, self._track.mu)
         except EquilibriumNotFound:
             self._track = None
+            self._relaxed_elsewhere, self._settled = False, None
             return False
-        if self._diag["route_replans"] >= self.max_replans:
+        if not self._replans_left():
+            self._relaxed_elsewhere, self._settled, self._on_branch = False, None, True
             return False
+        if self._relaxed_elsewhere:  # a relaxation settled it on another branch (`_settled`)
+            self._relaxed_elsewhere, self._on_branch = False, False
+            return True
         far = mean_point_distance(measured, self._track.points)
         self._since_settle += 1
         if far <= self.replan:
@@ -543,6 +588,9 @@ class Execution(Planner):
         self._settled = settled
         # Twice in a row on the same other branch: not a cable caught in the middle of a snap.
         return previous is not None and self.checks.same_branch(previous, settled)
+
+    def _replans_left(self) -> bool:
+        return self._diag["route_replans"] < self.max_replans
 
     def _replan_from(self, measured: np.ndarray, poses: np.ndarray) -> bool:
         """Search again from the measured shape and the current poses; True if a new path was

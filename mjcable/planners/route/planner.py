@@ -123,6 +123,8 @@ class RoutePlanner(Execution):
       end once one moves the cable less than
       :data:`~mjcable.planners.route.execution.SLIP_FRACTION` of `relax_mm` (no friction held
       it); one in which the model allowed no dither (a taut cable) says nothing of that.
+      A relaxed cable still more than `replan_mm` off that settles on another branch of the
+      model replans at once (the next branch test).
     - `refine_mm` (0.5): refine only where that stall is farther than this (mean) from the
       desired shape: below it a relaxation's own scatter (0.02-0.26 mm, measured at friction
       0.3 with six 5 mm cycles) is as large as what it could gain.
@@ -281,6 +283,7 @@ class RoutePlanner(Execution):
         self._replanned = False
         self._track: Equilibrium | None = None  # the model along the commanded poses
         self._settled: Equilibrium | None = None  # where the measured shape settles, if elsewhere
+        self._relaxed_elsewhere = False  # a relaxation left the cable on another branch
         self._since_settle = SETTLE_EVERY
         self._best_final, self._no_better = math.inf, 0  # the measured error on the last leg
         self._on_branch = True  # the measured shape is near the model's, or on its branch
