@@ -53,14 +53,30 @@ def _relax(planner, k: int, relaxed: np.ndarray):
     return poses, here
 
 
+def _model_at_k(planner):
+    """Planned pose `K` and the model's equilibrium there, on the branch followed."""
+    poses = planner._internal[K].poses
+    here = planner.model.solve(planner._to_model(poses), planner._track.theta, planner._track.mu)
+    return poses, here
+
+
+def _relaxed_on_the_other_branch():
+    """A planner whose relaxation at planned pose `K` left the cable bowed the other way:
+    (planner, poses, the model's equilibrium there, the measured shape)."""
+    planner = _planned()
+    mirrored = _mirrored(_model_at_k(planner)[1].points)
+    poses, here = _relax(planner, K, mirrored)
+    assert planner._relaxed_elsewhere
+    return planner, poses, here, mirrored
+
+
 def test_the_other_branch_of_the_plans_arch_is_far_from_it():
     """The premise of the tests below, on the model: the plan's arch at planned pose `K`,
     mirrored about its chord, settles on the model's other branch there, more than
     `replan_mm` (10 mm) away, and that branch's shape is nearer the mirror than a fifth of
     that."""
     planner = _planned()
-    poses = planner._internal[K].poses
-    here = planner.model.solve(planner._to_model(poses), planner._track.theta, planner._track.mu)
+    poses, here = _model_at_k(planner)
     other = planner._model_start(_mirrored(here.points), poses)
     assert not planner.checks.same_branch(other, here)
     apart = mean_point_distance(other.points, here.points)
@@ -72,12 +88,7 @@ def test_a_relaxed_cable_on_the_other_branch_replans_at_the_next_test():
     """Relaxed at a planned pose and still bowed the other way (more than `replan_mm` from
     the model's shape, on its other branch), the cable is at rest: the next branch test says
     it left the branch at once, where a cable not relaxed needs two tests in a row."""
-    planner = _planned()
-    poses = planner._internal[K].poses
-    here = planner.model.solve(planner._to_model(poses), planner._track.theta, planner._track.mu)
-    mirrored = _mirrored(here.points)
-    poses, here = _relax(planner, K, mirrored)
-    assert planner._relaxed_elsewhere
+    planner, poses, here, mirrored = _relaxed_on_the_other_branch()
     planner._since_settle = 0  # the periodic test is not due: the relaxation's test decides
     assert planner._left_branch(mirrored, poses)
     assert not planner.checks.same_branch(planner._settled, here)
@@ -93,9 +104,8 @@ def test_a_relaxed_cable_on_the_other_branch_replans_at_the_next_test():
 def test_a_relaxed_cable_on_the_planned_branch_does_not_replan(offset_mm):
     """Relaxed to the model's shape, or 3 mm beside it (within `replan_mm`): no replan."""
     planner = _planned()
-    poses = planner._internal[K].poses
-    here = planner.model.solve(planner._to_model(poses), planner._track.theta, planner._track.mu)
-    poses, here = _relax(planner, K, here.points + np.array([0.0, offset_mm * 1e-3]))
+    beside = _model_at_k(planner)[1].points + np.array([0.0, offset_mm * 1e-3])
+    poses, here = _relax(planner, K, beside)
     assert not planner._relaxed_elsewhere
     assert not planner._left_branch(here.points, poses)
 
@@ -121,12 +131,7 @@ def test_with_no_replan_left_the_cable_counts_as_on_the_branch():
     """Once `max_replans` are spent the branch test decides nothing: a flag from a relaxation
     is dropped and the cable counts as on the branch, so the last leg's hand-over may go by
     its error (busy on the way, the runner's stall rule would not end that leg)."""
-    planner = _planned()
-    poses = planner._internal[K].poses
-    here = planner.model.solve(planner._to_model(poses), planner._track.theta, planner._track.mu)
-    mirrored = _mirrored(here.points)
-    poses, here = _relax(planner, K, mirrored)
-    assert planner._relaxed_elsewhere
+    planner, poses, _, mirrored = _relaxed_on_the_other_branch()
     planner._diag["route_replans"] = planner.max_replans
     planner._on_branch = False
     assert not planner._left_branch(mirrored, poses)
