@@ -269,6 +269,26 @@ def test_plant_protocol_and_registry():
     assert diag["steps"] == 5 and diag["segments"] == 20 and diag["timestep"] == 0.002
 
 
+def test_the_default_chain_twists_with_gj_and_the_hinge_chain_has_no_twist_springs():
+    """A joint of the default chain twisted by 0.3 rad about its capsule resists with
+    k_t = k_j / (1 + nu), bent by 0.3 rad with k_j (MuJoCo's spring plus the twist spring); the
+    hinge chain has no twist springs (nothing to twist)."""
+    task = make_task(STRAIGHT)
+    plant = MujocoCablePlant(task, poisson_ratio=0.4)
+    m, d = plant.model, plant.data
+    k_j = float(plant.params.joint_stiffness[5])
+    joint = m.joint(plant.handles.joints[5])
+    adr, dof = int(joint.qposadr[0]), int(joint.dofadr[0])
+    for axis, k in ((0, k_j / 1.4), (2, k_j)):
+        quat = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(quat, np.eye(3)[axis], 0.3)
+        d.qpos[adr : adr + 4] = quat
+        mujoco.mj_forward(m, d)
+        torque = (d.qfrc_spring + d.qfrc_actuator)[dof : dof + 3]
+        np.testing.assert_allclose(torque, -0.3 * k * np.eye(3)[axis], rtol=1e-9, atol=1e-15)
+    assert MujocoCablePlant(task, **HINGE).model.nu == 0
+
+
 def test_plant_options_are_checked():
     task = make_task(STRAIGHT)
     for bad in (

@@ -21,6 +21,7 @@ import pytest
 from conftest import require_menagerie
 
 from mjcable import menagerie
+from mjcable.cables.twist import twist_actuator_ids
 from mjcable.core import workspace
 from mjcable.core.geometry import poses_from_shape
 from mjcable.core.task import load_task
@@ -81,7 +82,13 @@ def test_scene_builds(iiwa):
         assert {f"{arm}/joint{i}" for i in range(1, 8)} <= names
         assert m.site(f"{arm}/tcp").id >= 0
         assert m.site(f"{arm}/attachment_site").id >= 0
-    assert m.nu == 14  # the Menagerie's position actuators, 7 per arm
+    # The Menagerie's position actuators, 7 per arm, then one twist spring per ball joint.
+    arm_actuators = [m.actuator(f"{arm}/{a}").id for arm in iiwa.ARMS for a in iiwa.ACTUATORS]
+    assert arm_actuators == list(range(14))
+    springs = twist_actuator_ids(m, plant.handles.joints)
+    assert m.nu == 14 + len(springs) == 14 + 19
+    k_j, k_t = plant.params.joint_stiffness, plant.params.twist_stiffness
+    np.testing.assert_allclose(m.actuator_biasprm[springs, 1], k_j - k_t, rtol=1e-12)
     # The default cable: ball joints, lying on the table (gravity, no compensation), node
     # spheres touching the table, half-length end capsules ("corrected" ends).
     ball = mujoco.mjtJoint.mjJNT_BALL

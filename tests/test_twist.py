@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mjcable.cables.chain_params import ChainParams
-from mjcable.cables.twist import TwistSprings
+from mjcable.cables.twist import add_twist_springs, twist_actuator_ids
 
 _ONE_BALL = """
 <mujoco>
@@ -28,8 +28,11 @@ _ONE_BALL = """
 """
 
 
-def _model(k: float) -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_string(_ONE_BALL.format(k=k))
+def _model(k_b: float, k_t: float) -> mujoco.MjModel:
+    """Two ball joints of bending stiffness `k_b` with twist springs for `k_t`."""
+    spec = mujoco.MjSpec.from_string(_ONE_BALL.format(k=k_b))
+    add_twist_springs(spec, ["j0", "j1"], np.full(2, k_b), np.full(2, k_t))
+    return spec.compile()
 
 
 def _quat(rotvec: np.ndarray) -> np.ndarray:
@@ -38,21 +41,24 @@ def _quat(rotvec: np.ndarray) -> np.ndarray:
     return q
 
 
-def test_twist_angles_are_mujocos_rotation_vector_along_the_capsule():
-    model = _model(1.0)
+def test_twist_springs_measure_the_rotation_vector_along_the_capsule():
+    """Each spring's length is the x component (child frame) of its joint's rotation vector,
+    for quaternions of either sign of w (the rotation wrapped to [-pi, pi])."""
+    model = _model(1.0, 0.5)
     data = mujoco.MjData(model)
-    springs = TwistSprings(model, ["j0", "j1"], np.ones(2), np.ones(2))
+    ids = twist_actuator_ids(model, ["j0", "j1"])
     rng = np.random.default_rng(3)
     for _ in range(50):
         q = rng.standard_normal((2, 4))
         q /= np.linalg.norm(q, axis=1, keepdims=True)  # either sign of w
         data.qpos[:] = q.ravel()
+        mujoco.mj_forward(model, data)
         expected = []
         for quat in q:
             rotvec = np.zeros(3)
             mujoco.mju_subQuat(rotvec, quat, np.array([1.0, 0, 0, 0]))
             expected.append(rotvec[0])
-        np.testing.assert_allclose(springs.twist_angles(data), expected, atol=1e-12)
+        np.testing.assert_allclose(data.actuator_length[ids], expected, atol=1e-12)
 
 
 @pytest.mark.parametrize("axis", [0, 1, 2])
@@ -60,20 +66,19 @@ def test_a_bent_or_twisted_joint_resists_with_bending_or_twist_stiffness(axis):
     """The static restoring torque of MuJoCo's spring plus the correction: -k_t alpha about the
     capsule's axis, -k_b beta about either bending axis, at a finite angle (0.4 rad)."""
     k_b, k_t = 2.0, 2.0 / 1.3
-    model = _model(k_b)
+    model = _model(k_b, k_t)
     data = mujoco.MjData(model)
-    springs = TwistSprings(model, ["j0", "j1"], np.full(2, k_b), np.full(2, k_t))
     rotvec = np.zeros(3)
     rotvec[axis] = 0.4
     data.qpos[:4] = _quat(rotvec)
     data.qpos[4:] = [1, 0, 0, 0]
-    springs.apply(data)
+    data.ctrl[:] = 5.0  # no gain: the springs ignore ctrl
     mujoco.mj_forward(model, data)
-    torque = (data.qfrc_spring + data.qfrc_applied)[:3]
+    torque = (data.qfrc_spring + data.qfrc_actuator)[:3]
     expected = np.zeros(3)
     expected[axis] = -(k_t if axis == 0 else k_b) * 0.4
     np.testing.assert_allclose(torque, expected, atol=1e-12)
-    assert np.all(data.qfrc_applied[3:] == 0.0)  # the straight joint feels nothing
+    assert np.all(data.qfrc_actuator[3:] == 0.0)  # the straight joint feels nothing
 
 
 def test_chain_twist_stiffness_is_gj_over_the_joint_spacing():
@@ -87,9 +92,11 @@ def test_chain_twist_stiffness_is_gj_over_the_joint_spacing():
 
 
 def test_twist_springs_refuse_a_hinge():
-    model = mujoco.MjModel.from_xml_string(
+    spec = mujoco.MjSpec.from_string(
         '<mujoco><worldbody><body><joint name="h" type="hinge"/><geom size="0.1"/></body>'
         "</worldbody></mujoco>"
     )
     with pytest.raises(ValueError, match="not a ball joint"):
-        TwistSprings(model, ["h"], np.ones(1), np.ones(1))
+        add_twist_springs(spec, ["h"], np.ones(1), np.ones(1))
+    with pytest.raises(ValueError, match="not a ball joint"):
+        add_twist_springs(spec, ["missing"], np.ones(1), np.ones(1))

@@ -18,8 +18,9 @@ Torsion. A round rod's twist rigidity is GJ = EI / (1 + nu) (J = 2 I, G = E / (2
 so each joint's twist spring is k_t = k_j / (1 + nu), ``poisson_ratio`` nu = 0.3 by default
 (PVC and polyethylene cable jackets are 0.3-0.4; an elastomer is near 0.5). MuJoCo's ball-joint
 spring is isotropic (the torque is -k times the joint's rotation vector in the child's frame),
-so the joints get k_j and :class:`mjcable.cables.twist.TwistSprings` adds (k_j - k_t) times the
-rotation vector's component along the capsule before every step: bending about either axis
+so the joints get k_j and :func:`mjcable.cables.twist.add_twist_springs` adds (k_j - k_t)
+times the rotation vector's component along the capsule (an actuator per joint, evaluated by
+MuJoCo in every step): bending about either axis
 resists with k_j and twist with k_t, the diagonal stiffness of a discrete Cosserat rod. In the
 plane (hinge chain) there is no twist.
 

@@ -1,15 +1,19 @@
-"""The chain's twist springs: :class:`TwistSprings`.
+"""The chain's twist springs: :func:`add_twist_springs`.
 
 A MuJoCo ball joint's spring is isotropic: its torque is ``-k r`` with ``r`` the joint's rotation
 vector (``mju_subQuat`` of ``qpos`` and ``qpos_spring``, in the child body's frame). A round rod
-resists twist less than bending (GJ = EI / (1 + nu), see
-:mod:`mjcable.cables.chain_params`), so with the joints' stiffness set to the bending k_j this
-adds, before every physics step, the torque ``(k_j - k_t) r_x`` about the capsule's axis (body x):
-the joint then resists bending with k_j and twist with k_t, the diagonal stiffness of a discrete
-Cosserat rod in rotation-vector strains, to first order in the joint's rotation (with k_t != k_j
-the exact gradient of that energy differs from this torque by about r x (K r) / 2, second order).
-The torque is written to ``qfrc_applied`` and held over the step, like MuJoCo's own explicit
-joint springs.
+resists twist less than bending (GJ = EI / (1 + nu), see :mod:`mjcable.cables.chain_params`),
+so with the joints' stiffness set to the bending k_j each ball joint gets one actuator that adds
+the torque ``(k_j - k_t) r_x`` about the capsule's axis (body x): the joint then resists
+bending with k_j and twist with k_t, the diagonal stiffness of a discrete Cosserat rod in
+rotation-vector strains, to first order in the joint's rotation (with k_t != k_j the exact
+gradient of that energy differs from this torque by about r x (K r) / 2, second order).
+
+The actuator is MuJoCo's own ``general`` actuator on the ball joint, gear (1, 0, 0): its length
+is ``r_x`` (MuJoCo's ``mju_quat2Vel`` of the joint's quaternion, the rotation wrapped to
+[-pi, pi]), its force ``bias = (k_j - k_t) * length`` with no gain, so ``ctrl`` has no effect.
+MuJoCo evaluates it inside every step, at the step's positions, like its own explicit joint
+springs (computed in C, it costs a fraction of what a Python force per step did).
 """
 
 from __future__ import annotations
@@ -19,43 +23,41 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+#: The suffix of a twist spring's actuator name: joint ``cable/j3`` gets ``cable/j3_twist``.
+SUFFIX = "_twist"
 
-class TwistSprings:
-    """Twist correction for the ball joints `joints` of `model` (found by name), whose springs
-    are `bending` (N m / rad, one per joint) and should resist twist with `twist`. Their spring
-    reference must be the identity (mjchain builds rest angles into the body frames)."""
 
-    def __init__(
-        self,
-        model: mujoco.MjModel,
-        joints: Sequence[str],
-        bending: np.ndarray,
-        twist: np.ndarray,
-    ):
-        qadr, dofs = [], []
-        for name in joints:
-            joint = model.joint(name)
-            if int(joint.type[0]) != int(mujoco.mjtJoint.mjJNT_BALL):
-                raise ValueError(f"TwistSprings: joint {name!r} is not a ball joint")
-            qadr.append(int(joint.qposadr[0]))
-            dofs.append(int(joint.dofadr[0]))  # the first dof: rotation about body x
-        self._quat = np.asarray(qadr)[:, None] + np.arange(4)
-        self._dofs = np.asarray(dofs)
-        self.gain = np.asarray(bending, dtype=float) - np.asarray(twist, dtype=float)
-        if self.gain.shape != (len(dofs),):
-            raise ValueError("TwistSprings: one bending and one twist stiffness per joint")
+def add_twist_springs(
+    spec: mujoco.MjSpec,
+    joints: Sequence[str],
+    bending: np.ndarray,
+    twist: np.ndarray,
+) -> list[str]:
+    """Add to `spec` one twist-correcting actuator per ball joint of `joints` (by name), whose
+    springs are `bending` (N m / rad, one per joint) and should resist twist with `twist`.
+    Their spring reference must be the identity (mjchain builds rest angles into the body
+    frames). Returns the actuators' names."""
+    gain = np.asarray(bending, dtype=float) - np.asarray(twist, dtype=float)
+    if gain.shape != (len(joints),):
+        raise ValueError("add_twist_springs: one bending and one twist stiffness per joint")
+    names = []
+    for name, k in zip(joints, gain, strict=True):
+        joint = spec.joint(name)
+        if joint is None or joint.type != mujoco.mjtJoint.mjJNT_BALL:
+            raise ValueError(f"add_twist_springs: joint {name!r} is not a ball joint")
+        actuator = spec.add_actuator(
+            name=name + SUFFIX, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT
+        )
+        actuator.gear[:6] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # about the child body's x
+        actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        actuator.gainprm[0] = 0.0
+        actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        actuator.biasprm[:3] = [0.0, float(k), 0.0]
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        names.append(actuator.name)
+    return names
 
-    def twist_angles(self, data: mujoco.MjData) -> np.ndarray:
-        """Each joint's rotation vector along its capsule (rad), as ``mju_quat2Vel`` gives it:
-        2 atan2(|v|, w) v_x / |v| for the quaternion (w, v), taken with w >= 0 (the rotation
-        wrapped to [-pi, pi])."""
-        q = data.qpos[self._quat]
-        w = q[:, 0]
-        sin_half = np.sqrt(q[:, 1] ** 2 + q[:, 2] ** 2 + q[:, 3] ** 2)
-        # (a vanishing rotation has v_x = 0 too: the floor only keeps the quotient finite)
-        scale = np.arctan2(sin_half, np.abs(w)) / np.maximum(sin_half, 1e-300)
-        return (2.0 * np.copysign(scale, w)) * q[:, 1]
 
-    def apply(self, data: mujoco.MjData) -> None:
-        """Write the correction torques for the current ``qpos`` into ``qfrc_applied``."""
-        data.qfrc_applied[self._dofs] = self.gain * self.twist_angles(data)
+def twist_actuator_ids(model: mujoco.MjModel, joints: Sequence[str]) -> np.ndarray:
+    """The ids in `model` of the twist springs :func:`add_twist_springs` gave `joints`."""
+    return np.array([model.actuator(name + SUFFIX).id for name in joints], dtype=int)

@@ -23,7 +23,6 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mjcable.cables.twist import TwistSprings
 from mjcable.core.geometry import wrap_angle
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
@@ -131,8 +130,6 @@ class IdealGripperPlant(Plant):
         self._failure: str | None = None
         self._max_plane = 0.0
         self._max_strain = 0.0
-        #: The chain's twist springs, where its joints are balls (applied before every step).
-        self._twist: TwistSprings | None = None
 
     def _bind_grippers(self) -> None:
         """Find the grippers' qpos and dof addresses in the compiled model."""
@@ -143,6 +140,12 @@ class IdealGripperPlant(Plant):
         self._vadr = np.array(
             [[m.joint(f"grip{e}_{c}").dofadr[0] for c in ("x", "y", "phi")] for e in (1, 2)]
         )
+        # Each gripper's three joints are consecutive (one body): views of its qpos and qvel
+        # are set in place every step (no new array per access).
+        assert np.all(np.diff(self._qadr, axis=1) == 1) and np.all(np.diff(self._vadr, axis=1) == 1)
+        d = self.data
+        self._qpos_views = [d.qpos[a : a + 3] for a in self._qadr[:, 0]]
+        self._qvel_views = [d.qvel[a : a + 3] for a in self._vadr[:, 0]]
 
     def _set_grippers(self, poses: np.ndarray, velocity: np.ndarray) -> None:
         self.data.qpos[self._qadr] = poses - self._offset
@@ -170,17 +173,15 @@ class IdealGripperPlant(Plant):
         end = start + delta
         velocity = delta / (steps * dt)
         m, d = self.model, self.data
-        qadr, vadr = self._qadr, self._vadr
-        offset = self._offset
+        path = (start - self._offset) + delta * (np.arange(steps) / steps)[:, None, None]
+        (q1, q2), (v1, v2) = self._qpos_views, self._qvel_views
+        v_1, v_2 = velocity
         step = mujoco.mj_step
-        twist = self._twist
         for k in range(steps):
-            d.qpos[qadr] = start + delta * (k / steps) - offset
-            d.qvel[vadr] = velocity
-            if twist is not None:
-                twist.apply(d)
+            q1[:], q2[:] = path[k]
+            v1[:], v2[:] = v_1, v_2
             step(m, d)
-        d.qpos[qadr] = end - offset  # exactly the commanded poses (the integrator is off by ~1e-12)
+        d.qpos[self._qadr] = end - self._offset  # the commanded poses (the integrator: ~1e-12)
         self._steps += steps
         self._drive = end
         self._poses = target

@@ -22,7 +22,7 @@ Choices made here
 - The default cable: ball joints on the table. Each joint bends about both bending axes with
   EI / l_s and twists with GJ / l_s, GJ = EI / (1 + nu) for a round section (``poisson_ratio``
   nu, default 0.3; MuJoCo's ball-joint spring is isotropic, so
-  :class:`~mjcable.cables.twist.TwistSprings` adds the difference about the cable's axis). The
+  :func:`~mjcable.cables.twist.add_twist_springs` adds the difference about the cable's axis). The
   cable feels gravity and lies on the table; the arms' or grippers' ends hold it at the table.
   Sliding friction ``friction`` (default 0.3,
   :data:`~mjcable.cables.chain_params.DEFAULT_FRICTION`).
@@ -94,7 +94,7 @@ from mjcable.cables.chain_params import (
     default_timestep,
 )
 from mjcable.cables.statics import held_chain_statics
-from mjcable.cables.twist import TwistSprings
+from mjcable.cables.twist import add_twist_springs
 from mjcable.core.task import Task
 from mjcable.errors import ConfigError, PlantFailure
 from mjcable.plants import SEGMENTS, Option
@@ -219,13 +219,13 @@ class MujocoCablePlant(IdealGripperPlant):
             raise PlantFailure(f"cannot lay the chain along the initial shape: {exc}") from None
         if self.planar:  # hinges about the plane normal, pitch hinges at the ends
             mjchain.make_planar(spec, self.handles, end_pitch=not self.on_table)
+        else:
+            p = self.params
+            add_twist_springs(spec, self.handles.joints, p.joint_stiffness, p.twist_stiffness)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._bind_grippers()
-        if not self.planar:
-            p = self.params
-            self._twist = TwistSprings(m, self.handles.joints, p.joint_stiffness, p.twist_stiffness)
         self._ball_w = np.array([m.joint(j).qposadr[0] for j in self.handles.joints])
         dofs = 1 if self.planar else 3
         self._ball_dofs = np.concatenate(

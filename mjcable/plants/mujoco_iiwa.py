@@ -24,7 +24,7 @@ elbows point away from each other). Physics contacts (:mod:`mjcable.plants.iiwa.
 only the cable with the table. The arms' physics contacts are off: the IK keeps them apart.
 
 The default cable is the one of :mod:`mjcable.plants.mujoco_cable`: ball joints (bending EI/l_s
-about both axes, twist GJ/l_s through :class:`~mjcable.cables.twist.TwistSprings`), lying on
+about both axes, twist GJ/l_s through :func:`~mjcable.cables.twist.add_twist_springs`), lying on
 the table under gravity with sliding friction ``friction``, node contacts, second-order
 ("corrected") ends; the arms hold the ends at the table. ``planar=True, on_table=False`` is
 the fast hinge idealisation: the M - 1 ball joints become hinges about the plane normal and
@@ -55,7 +55,7 @@ from mjcable.cables.chain_layout import imperfection
 from mjcable.cables.chain_params import DEFAULT_FRICTION
 from mjcable.cables.shape_model import ElasticaModel
 from mjcable.cables.statics import held_chain_statics
-from mjcable.cables.twist import TwistSprings
+from mjcable.cables.twist import add_twist_springs
 from mjcable.core import workspace
 from mjcable.core.geometry import wrap_angle
 from mjcable.core.task import Task
@@ -218,18 +218,14 @@ class MujocoIiwaPlant(Plant):
         self.handles = physics.add_cable(spec, self.task, self.params)
         if self.planar:  # hinges about the plane normal, pitch hinges at the ends
             mjchain.make_planar(spec, self.handles, end_pitch=not self.on_table)
+        else:
+            p = self.params
+            add_twist_springs(spec, self.handles.joints, p.joint_stiffness, p.twist_stiffness)
         if self.on_table and self.friction == 0:
             physics.frictionless_support(spec, table, self.handles)
         self.spec = spec
         self.model = m = spec.compile()
         self.data = mujoco.MjData(m)
-        self._twist = (
-            None
-            if self.planar
-            else TwistSprings(
-                m, self.handles.joints, self.params.joint_stiffness, self.params.twist_stiffness
-            )
-        )
         if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, self.camera) < 0:
             cams = ", ".join(m.camera(i).name for i in range(m.ncam))
             raise ConfigError(f"camera: expected one of {cams}, got {self.camera!r}")
@@ -336,7 +332,6 @@ class MujocoIiwaPlant(Plant):
         a0 = int(self._act[0])
         act = slice(a0, a0 + 14) if np.all(self._act == np.arange(a0, a0 + 14)) else self._act
         wall0 = _time.perf_counter()
-        twist = self._twist
 
         def commanded_at(k: int) -> np.ndarray:  # after k of this move's steps
             s = 1.0 if steps == 0 else min(k / steps, 1.0)
@@ -348,8 +343,6 @@ class MujocoIiwaPlant(Plant):
                 self._ik_tick(commanded_at(k + n_sub))
             d.ctrl[act] = self._ramp[self._phase]
             self._phase += 1
-            if twist is not None:
-                twist.apply(d)
             mujoco.mj_step(m, d)
             if self._phase == n_sub:
                 self._phase = 0

@@ -32,6 +32,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mjcable.cables.twist import SUFFIX as TWIST_SUFFIX
 from mjcable.errors import MenagerieNotFound, MjcableError
 from mjcable.plants import plant_class
 
@@ -69,7 +70,9 @@ def _sparse(plant: Any) -> None:
 
 
 def _no_twist(plant: Any) -> None:
-    plant._twist = None
+    m = plant.model
+    springs = [i for i in range(m.nu) if m.actuator(i).name.endswith(TWIST_SUFFIX)]
+    m.actuator_biasprm[springs, 1] = 0.0
 
 
 @dataclass(frozen=True)
