@@ -32,7 +32,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mjcable.cables.twist import SUFFIX as TWIST_SUFFIX
+from mjcable.cables.twist import twist_actuator_ids
 from mjcable.errors import MenagerieNotFound, MjcableError
 from mjcable.plants import plant_class
 
@@ -70,9 +70,7 @@ def _sparse(plant: Any) -> None:
 
 
 def _no_twist(plant: Any) -> None:
-    m = plant.model
-    springs = [i for i in range(m.nu) if m.actuator(i).name.endswith(TWIST_SUFFIX)]
-    m.actuator_biasprm[springs, 1] = 0.0
+    plant.model.actuator_biasprm[twist_actuator_ids(plant.model, plant.handles.joints), 1] = 0.0
 
 
 @dataclass(frozen=True)

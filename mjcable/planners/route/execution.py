@@ -534,7 +534,7 @@ class Execution(Planner):
         if self._track is None:
             return False
         gap = mean_point_distance(self._track.points, self._goal_eq.points)
-        return float(gap) < self.handover
+        return gap < self.handover
 
     def _move_allowed(self, eq, target: np.ndarray) -> bool:
         """May the model's cable go from `eq` to the model poses `target`: the path's edge
